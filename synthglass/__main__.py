@@ -1,0 +1,5 @@
+import sys
+
+from synthglass.cli import main
+
+sys.exit(main())

@@ -1,0 +1,50 @@
+"""`synthglass render`: the main job — N labelled samples of a scene family."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "render"
+HELP = "render N labelled samples of a scene family (resumes an interrupted run)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--n", type=int, required=True, help="number of samples in the run (indices 0..N-1)")
+    parser.add_argument("--scene", default=None,
+                        help="scene family: a YAML file or a name in scenes/ (default: default)")
+    parser.add_argument("--out", type=Path, default=None, help="run folder (default: renders/<family>)")
+    parser.add_argument("--seed", type=int, default=0, help="run seed; sample i uses (seed, i) (default 0)")
+    parser.add_argument("--width", type=int, default=630, help="image width in pixels (default 630)")
+    parser.add_argument("--height", type=int, default=504, help="image height in pixels (default 504)")
+    parser.add_argument("--spp", type=int, default=64, help="samples per pixel (default 64)")
+    parser.add_argument("--max-depth", type=int, default=12, help="longest light path (default 12)")
+    parser.add_argument("--variant", default=None,
+                        help="Mitsuba variant: auto (default), llvm_ad_rgb, scalar_rgb or cuda_ad_rgb")
+    parser.add_argument("--workers", type=int, default=1, help="render processes on this machine (default 1)")
+    parser.add_argument("--shard", default="0/1", help="render only shard i of K (i/K), e.g. a Slurm array task")
+    parser.add_argument("--save-scene", action="store_true", help="also write scene.xml and meshes per sample")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from synthglass.generate import RenderJob, RenderSettings, Shard, resolve_scene_file, run_job
+
+    scene_file = resolve_scene_file(args.scene)
+    shard = Shard.parse(args.shard)
+    out = args.out if args.out is not None else Path("renders") / scene_file.stem
+    job = RenderJob(
+        scene_file=scene_file,
+        out=out,
+        n=args.n,
+        seed=args.seed,
+        settings=RenderSettings(
+            width=args.width, height=args.height, spp=args.spp, max_depth=args.max_depth,
+            save_scene=args.save_scene,
+        ),
+        variant=args.variant,
+        workers=args.workers,
+        shard=shard,
+        progress=not args.no_progress,
+    )
+    return run_job(job)

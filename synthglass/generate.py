@@ -1,0 +1,504 @@
+"""The render job: sample index -> seed -> scene -> render -> labels -> sample folder.
+
+A run folder holds `config.yaml` (the resolved configuration; a rerun with another one is refused),
+one folder per finished sample (written under a temporary name, then renamed, so a sample folder
+exists only when complete), and per job `manifest-<shard>.jsonl` / `failures-<shard>.jsonl`
+(timings, host and versions live there, never in sample files). Everything that decides a
+sample's bytes derives from (run seed, index), so any sample can be re-rendered alone, shards never
+overlap, and a killed job resumes by rendering what is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from synthglass import __version__
+from synthglass.errors import UserError
+
+FORMAT = "synthglass/1"
+INTEGRATOR = "volpath"
+REPO_SCENES = Path(__file__).resolve().parents[1] / "scenes"
+
+
+@dataclass(frozen=True)
+class Shard:
+    """Shard `index` of `count`: the sample indices i with i % count == index."""
+
+    index: int = 0
+    count: int = 1
+
+    @classmethod
+    def parse(cls, text: str) -> "Shard":
+        try:
+            index_text, count_text = text.split("/")
+            shard = cls(int(index_text), int(count_text))
+        except ValueError:
+            raise UserError(f"--shard must look like i/K (e.g. 0/4), got {text!r}") from None
+        if shard.count < 1 or not 0 <= shard.index < shard.count:
+            raise UserError(f"--shard {text}: need 0 <= i < K, got i={shard.index}, K={shard.count}")
+        return shard
+
+    @property
+    def tag(self) -> str:
+        return f"{self.index}-of-{self.count}"
+
+    def indices(self, n: int) -> range:
+        return range(self.index, n, self.count)
+
+
+@dataclass
+class RenderSettings:
+    """What decides the pixels of a sample besides the scene (all part of the run's identity)."""
+
+    width: int = 630
+    height: int = 504
+    spp: int = 64
+    max_depth: int = 12
+    save_scene: bool = False
+
+    def validate(self) -> None:
+        if self.width < 16 or self.height < 16:
+            raise UserError(f"--width and --height must be at least 16, got {self.width}x{self.height}")
+        if self.spp < 1:
+            raise UserError(f"--spp must be at least 1, got {self.spp}")
+        if self.max_depth < 2:
+            raise UserError(f"--max-depth must be at least 2 (light must pass glass), got {self.max_depth}")
+
+
+@dataclass
+class RenderJob:
+    """One invocation of `synthglass render`."""
+
+    scene_file: Path
+    out: Path
+    n: int
+    seed: int = 0
+    settings: RenderSettings = field(default_factory=RenderSettings)
+    variant: str | None = None
+    workers: int = 1
+    shard: Shard = field(default_factory=Shard)
+    progress: bool = True
+
+
+def resolve_scene_file(name_or_path: str | None) -> Path:
+    """A scene family by path, or by name in the project's `scenes/` folder (`default`, `mix`)."""
+    text = name_or_path or "default"
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise UserError(f"scene file {text} does not exist")
+        return path
+    candidate = REPO_SCENES / f"{text}.yaml"
+    if candidate.is_file():
+        return candidate
+    raise UserError(f"no scene family {text!r}: give a YAML file or one of {available_families()}")
+
+
+def available_families() -> list[str]:
+    return sorted(p.stem for p in REPO_SCENES.glob("*.yaml")) if REPO_SCENES.is_dir() else []
+
+
+def sample_seed(run_seed: int, index: int) -> int:
+    """The renderer's 32-bit seed of sample `index` (independent of the scene builder's stream)."""
+    return int(np.random.SeedSequence([run_seed, index, 1]).generate_state(1)[0])
+
+
+def run_config(job: RenderJob, family) -> dict:
+    """The resolved configuration saved as config.yaml; its hash identifies the run."""
+    from synthglass import config as family_config
+
+    return {
+        "format": FORMAT,
+        "seed": job.seed,
+        "render": {
+            "width": job.settings.width,
+            "height": job.settings.height,
+            "spp": job.settings.spp,
+            "max_depth": job.settings.max_depth,
+            "integrator": INTEGRATOR,
+            "save_scene": job.settings.save_scene,
+        },
+        "scene": family_config.config_to_dict(family),
+    }
+
+
+def config_hash(config: dict) -> str:
+    import hashlib
+
+    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
+
+
+def _differences(old, new, prefix: str = "") -> list[str]:
+    if isinstance(old, dict) and isinstance(new, dict):
+        keys = sorted(set(old) | set(new), key=str)
+        return [d for k in keys for d in _differences(old.get(k), new.get(k), f"{prefix}{k}.")]
+    return [] if old == new else [f"{prefix[:-1]}: {old!r} in the run, {new!r} now"]
+
+
+def prepare_run_folder(out: Path, config: dict) -> None:
+    """Create the run folder with config.yaml, or check that an existing run has the same config."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is an existing file, not a folder")
+    saved = out / "config.yaml"
+    if saved.is_file():
+        try:
+            old = yaml.safe_load(saved.read_text())
+        except yaml.YAMLError as error:
+            raise UserError(f"{saved} is not valid YAML ({error.__class__.__name__}); not touching this run")
+        diffs = _differences(old, config)
+        if diffs:
+            shown = "; ".join(diffs[:3]) + (f"; and {len(diffs) - 3} more" if len(diffs) > 3 else "")
+            raise UserError(f"{out} was rendered with a different configuration ({shown}): use another --out")
+        return
+    if out.is_dir() and any(p.name[:1] != "." for p in out.iterdir()):
+        raise UserError(f"--out {out} is a non-empty folder without config.yaml: not a synthglass run")
+    out.mkdir(parents=True, exist_ok=True)
+    temporary = out / f".config-{os.getpid()}.yaml"
+    temporary.write_text(yaml.safe_dump(config, sort_keys=True))
+    os.replace(temporary, saved)
+
+
+def finished_indices(out: Path) -> set[int]:
+    """Indices whose sample folder exists (folders appear only when complete)."""
+    if not out.is_dir():
+        return set()
+    return {int(p.name) for p in out.iterdir() if p.is_dir() and len(p.name) == 6 and p.name.isdigit()}
+
+
+# ----------------------------------------------------------------------------- one sample
+
+
+@dataclass
+class _WorkerState:
+    family: object = None
+    family_key: str = ""
+    variant: str = ""
+
+
+_STATE = _WorkerState()
+
+
+def init_worker(scene_file: str, variant: str | None, threads: int | None) -> None:
+    """Load the family and select the Mitsuba variant once per process."""
+    from synthglass import config as family_config
+    from synthglass.render.variant import select_variant
+
+    _STATE.family = family_config.load_family(Path(scene_file))
+    _STATE.family_key = scene_file
+    _STATE.variant = select_variant(variant, threads=threads)
+
+
+def render_sample(out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
+    """Render, label and write sample `index` into `out`; returns its manifest record."""
+    from synthglass.formats import native
+    from synthglass.labels import compute_labels
+    from synthglass.render.mitsuba import render_scene
+    from synthglass.scene import build_scene, sample_rng
+
+    out_dir = Path(out)
+    final = out_dir / f"{index:06d}"
+    timings = {}
+    start = time.perf_counter()
+    scene = build_scene(_STATE.family, sample_rng(seed, index))
+    timings["build_s"] = time.perf_counter() - start
+
+    rendered = render_scene(
+        scene, settings.width, settings.height, settings.spp, settings.max_depth, seed=sample_seed(seed, index)
+    )
+    timings.update(rendered.get("timings", {}))
+
+    start = time.perf_counter()
+    labels = compute_labels(scene, settings.width, settings.height)
+    timings["labels_s"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    temporary = out_dir / f".tmp-{index:06d}-{socket.gethostname()}-{os.getpid()}"
+    if temporary.exists():
+        shutil.rmtree(temporary)
+    temporary.mkdir()
+    try:
+        camera = {
+            "K": labels.K.tolist(),
+            "width": settings.width,
+            "height": settings.height,
+            "world_to_camera": labels.world_to_camera.tolist(),
+            "fov_x_deg": float(scene.camera.fov_x_deg),
+        }
+        meta = {
+            "format": FORMAT,
+            "index": index,
+            "seed": seed,
+            "scene": scene.family,
+            "config_sha256": config_sha256,
+            "render": {
+                "integrator": INTEGRATOR,
+                "spp": settings.spp,
+                "max_depth": settings.max_depth,
+                "width": settings.width,
+                "height": settings.height,
+                "sample_seed": sample_seed(seed, index),
+                "exposure_ev": float(scene.exposure_ev),
+            },
+            "lighting": scene.lighting,
+            "environment": scene.environment,
+            "info": scene.info,
+            "versions": {"synthglass": __version__, "format": FORMAT},
+        }
+        native.write_sample(
+            temporary,
+            rgb=rendered["rgb"],
+            instances=labels.instances,
+            glass_depth=labels.glass_depth,
+            scene_depth=labels.scene_depth,
+            centerness=labels.centerness,
+            planes=labels.planes,
+            camera=camera,
+            meta=meta,
+        )
+        if settings.save_scene:
+            from synthglass.render.scene_xml import write_scene_xml
+
+            write_scene_xml(
+                scene, temporary, settings.width, settings.height, settings.spp, settings.max_depth,
+                sample_seed(seed, index),
+            )
+        _fsync_tree(temporary)
+        try:
+            os.rename(temporary, final)
+        except OSError:
+            if not final.is_dir():
+                raise
+            # Another job finished the same sample first; its bytes are the same as ours.
+            shutil.rmtree(temporary)
+        _fsync_dir(out_dir)
+    except BaseException:
+        shutil.rmtree(temporary, ignore_errors=True)
+        raise
+    timings["write_s"] = time.perf_counter() - start
+    return {
+        "index": index,
+        "variant": _STATE.variant,
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "panes_visible": int(sum(1 for p in labels.planes if p["pixels"] > 0)),
+        "timings": {k: round(float(v), 4) for k, v in timings.items()},
+    }
+
+
+def _fsync_tree(folder: Path) -> None:
+    for path in folder.rglob("*"):
+        if path.is_file():
+            with open(path, "rb") as handle:
+                os.fsync(handle.fileno())
+    _fsync_dir(folder)
+
+
+def _fsync_dir(folder: Path) -> None:
+    descriptor = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+def safe_render_sample(out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
+    """render_sample, with an exception turned into a failure record (so a worker survives it)."""
+    try:
+        return render_sample(out, index, seed, settings, config_sha256)
+    except Exception as error:  # noqa: BLE001 - recorded and retried by the job
+        return {
+            "index": index,
+            "error": f"{error.__class__.__name__}: {error}",
+            "traceback": traceback.format_exc(limit=8),
+            "host": socket.gethostname(),
+        }
+
+
+# ----------------------------------------------------------------------------- the job
+
+
+class _RunLock:
+    """Keeps two jobs from rendering the same samples into one folder at the same time.
+
+    An unsharded job holds the run lock exclusively; a shard holds it shared plus its own shard
+    lock exclusively, so the shards of one array never block each other but the same shard twice,
+    or an unsharded job beside shards, is refused. (flock: released by the kernel on kill -9.)
+    """
+
+    def __init__(self, out: Path, shard: Shard):
+        self.out, self.shard, self.handles = out, shard, []
+
+    def __enter__(self):
+        import fcntl
+
+        run_mode = fcntl.LOCK_EX if self.shard.count == 1 else fcntl.LOCK_SH
+        wanted = [(self.out / ".lock", run_mode)]
+        if self.shard.count > 1:
+            wanted.append((self.out / f".lock-{self.shard.tag}", fcntl.LOCK_EX))
+        for path, mode in wanted:
+            handle = open(path, "a")
+            try:
+                fcntl.flock(handle, mode | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                self.__exit__()
+                what = "this run" if self.shard.count == 1 else f"shard {self.shard.index}/{self.shard.count}"
+                raise UserError(f"another job is rendering {what} into {self.out}; wait for it or use another --out")
+            self.handles.append(handle)
+        return self
+
+    def __exit__(self, *exc_info):
+        for handle in self.handles:
+            handle.close()
+        self.handles = []
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    """Delete half-written samples of dead jobs on this host (ours are named by host and pid)."""
+    host = socket.gethostname()
+    for path in out.glob(".tmp-*"):
+        parts = path.name.split("-")
+        pid_text = parts[-1]
+        if "-".join(parts[2:-1]) != host or not pid_text.isdigit():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+        except ProcessLookupError:
+            shutil.rmtree(path, ignore_errors=True)
+        except PermissionError:
+            pass
+
+
+def _append_jsonl(path: Path, record: dict) -> None:
+    with open(path, "a") as handle:
+        handle.write(json.dumps(record, sort_keys=True) + "\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def validate_job(job: RenderJob):
+    """Check everything about a job before anything is written; returns the loaded family."""
+    from synthglass import config as family_config
+
+    if job.n < 1:
+        raise UserError(f"--n must be at least 1, got {job.n}")
+    if job.workers < 1:
+        raise UserError(f"--workers must be at least 1, got {job.workers}")
+    job.settings.validate()
+    if job.out.exists() and not job.out.is_dir():
+        raise UserError(f"--out {job.out} is an existing file, not a folder")
+    return family_config.load_family(job.scene_file)
+
+
+def run_job(job: RenderJob) -> int:
+    """Render the missing samples of `job`; returns the exit status (1 when failures remain)."""
+    family = validate_job(job)
+    config = run_config(job, family)
+    sha = config_hash(config)
+
+    from synthglass.render.variant import select_variant
+
+    # Select in the parent too: a bad --variant is refused before the run folder is touched.
+    cores = os.cpu_count() or 1
+    threads = max(1, cores // job.workers)
+    variant = select_variant(job.variant, threads=threads if job.workers == 1 else 1)
+
+    prepare_run_folder(job.out, config)
+    with _RunLock(job.out, job.shard):
+        _remove_stale_temporaries(job.out)
+        done = finished_indices(job.out)
+        todo = [i for i in job.shard.indices(job.n) if i not in done]
+        manifest = job.out / f"manifest-{job.shard.tag}.jsonl"
+        failures_file = job.out / f"failures-{job.shard.tag}.jsonl"
+        skipped = len(job.shard.indices(job.n)) - len(todo)
+        if skipped:
+            print(f"resuming: {skipped} samples already in {job.out}, {len(todo)} to render", file=sys.stderr)
+        start = time.perf_counter()
+        failed = _render_indices(job, variant, threads, todo, sha, manifest, failures_file)
+        elapsed = time.perf_counter() - start
+    rendered = len(todo) - len(failed)
+    rate = rendered / elapsed if elapsed > 0 else 0.0
+    print(
+        f"rendered {rendered} samples in {elapsed:.1f} s ({rate:.2f} samples/s) into {job.out}"
+        f" [{variant}, {job.settings.width}x{job.settings.height}, {job.settings.spp} spp]"
+        + (f"; {len(failed)} failed, see {failures_file.name}" if failed else "")
+    )
+    return 1 if failed else 0
+
+
+def _render_indices(job, variant, threads, todo, sha, manifest, failures_file) -> list[int]:
+    """Render `todo`, retrying each failure once; returns the indices that still failed."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo), unit="sample", disable=not job.progress or not todo, dynamic_ncols=True)
+    out, seed, settings = str(job.out), job.seed, job.settings
+    pending, failed = list(todo), []
+    with _executor(job, variant, threads) as submit:
+        for attempt in (1, 2):
+            retry = []
+            for record in submit([(out, i, seed, settings, sha) for i in pending]):
+                if "error" in record:
+                    record["attempt"] = attempt
+                    _append_jsonl(failures_file, record)
+                    retry.append(record["index"])
+                    tqdm.write(f"sample {record['index']} failed (attempt {attempt}): {record['error']}")
+                    continue
+                _append_jsonl(manifest, record)
+                bar.update(1)
+            pending = retry
+            if not pending:
+                break
+        failed = pending
+    bar.close()
+    return failed
+
+
+class _executor:
+    """Context manager yielding `submit(list of arg tuples) -> iterator of records`.
+
+    One worker renders in this process; more run in spawned processes (Mitsuba is not fork-safe),
+    each with cores/K render threads, recycled after a bounded number of samples so that memory
+    stays flat in long runs.
+    """
+
+    SAMPLES_PER_WORKER = 50
+
+    def __init__(self, job: RenderJob, variant: str, threads: int):
+        self.job, self.variant, self.threads, self.pool = job, variant, threads, None
+
+    def __enter__(self):
+        if self.job.workers == 1:
+            init_worker(str(self.job.scene_file), self.variant, self.threads)
+            return lambda tasks: (safe_render_sample(*task) for task in tasks)
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        self.pool = ProcessPoolExecutor(
+            max_workers=self.job.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=init_worker,
+            initargs=(str(self.job.scene_file), self.variant, self.threads),
+            max_tasks_per_child=self.SAMPLES_PER_WORKER,
+        )
+
+        def submit(tasks):
+            futures = [self.pool.submit(safe_render_sample, *task) for task in tasks]
+            for future in as_completed(futures):
+                yield future.result()
+
+        return submit
+
+    def __exit__(self, *exc_info):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)

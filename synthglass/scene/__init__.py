@@ -1,0 +1,22 @@
+"""Scenes as data: dataclasses (`types`) and the builders that sample them from a family config."""
+
+from synthglass.scene.types import (
+    AreaLight,
+    Box,
+    Camera,
+    GlassMaterial,
+    Light,
+    Material,
+    Pane,
+    PointLight,
+    Rect,
+    Scene,
+    SkyLight,
+    SunLight,
+    Surface,
+)
+
+__all__ = [
+    "AreaLight", "Box", "Camera", "GlassMaterial", "Light", "Material", "Pane", "PointLight",
+    "Rect", "Scene", "SkyLight", "SunLight", "Surface",
+]
