@@ -1,0 +1,182 @@
+"""Exact labels of a Scene: one ray through each pixel centre plus the panes' analytic planes.
+
+CONVENTIONS (Depth, Instances and masks, Centerness, Planes) in short:
+- A pixel is glass pane k when the first surface its centre ray hits is pane k's labelled face
+  (`Pane.labelled_face`: the sheet, or a slab's camera-facing face). A slab's thin edge, or an
+  opaque Surface in front of the pane (a decal 1 mm in front, a frame), makes the pixel not glass.
+  An exact tie between glass and an opaque surface goes to the opaque surface.
+- glass_depth: z-depth of that face, -d / (n . r) of the pane's camera-frame plane, 0 off glass.
+- scene_depth: z-depth of the first opaque surface with every pane (slab edges included)
+  removed, 0 where the ray escapes.
+- Rays start at the camera centre: there is no near clip.
+
+Which panes are listed in `planes`: every pane of the scene, in pane id order, with
+id = Pane.id (the scene's panes must be numbered 1..N) and `pixels` = its visible pixel count,
+which may be 0 for a pane outside the view or hidden. Plane ids 1..P go to the distinct planes of
+those panes in pane id order (panes whose canonical planes agree to 1e-6 in every normal component
+and in d share one), so the pane -> plane map depends on the scene alone, not on visibility.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthglass import geometry
+from synthglass.centerness import centerness_map
+from synthglass.raycast import RectSet, cast_pixel_rays
+from synthglass.scene.types import Pane, Scene
+
+# Panes whose canonical planes agree to this (normal components, d in metres) share a plane id.
+COPLANAR_TOLERANCE = 1e-6
+
+
+@dataclass(eq=False)
+class Labels:
+    """Per-pixel labels (H, W) and per-pane planes of one image.
+
+    instances: uint16 pane id, 0 = not glass.  plane_ids: uint16 plane id, 0 = not glass.
+    glass_depth, scene_depth: float32 z-depth in metres (0 = no label).  centerness: float32 per pane.
+    planes: planes.json entries (JSON-ready Python values), one per pane in id order.
+    K: (3, 3) float64 intrinsics of the image.  world_to_camera: (4, 4) float64.
+    """
+
+    instances: np.ndarray
+    plane_ids: np.ndarray
+    glass_depth: np.ndarray
+    scene_depth: np.ndarray
+    centerness: np.ndarray
+    planes: list[dict]
+    K: np.ndarray
+    world_to_camera: np.ndarray
+
+
+def _check_pane_ids(panes: list[Pane]) -> None:
+    ids = sorted(p.id for p in panes)
+    if ids != list(range(1, len(panes) + 1)):
+        raise ValueError(f"pane ids must be 1..{len(panes)} (each once), got {ids}")
+    if len(panes) > np.iinfo(np.uint16).max:
+        raise ValueError(f"at most {np.iinfo(np.uint16).max} panes fit a uint16 label image")
+
+
+def _pane_rects(panes: list[Pane], camera_origin) -> tuple[RectSet, np.ndarray]:
+    """World-frame rects of all panes (primitive = index in `panes`) and, per rect, whether it is
+    its pane's labelled face. A sheet is one rect; a slab is its box's six faces."""
+    shapes = [pane.rect if pane.thickness == 0 else pane.box() for pane in panes]
+    rects = RectSet.from_shapes(shapes)
+    labelled = np.zeros(len(rects), dtype=bool)
+    for index, pane in enumerate(panes):
+        own = np.flatnonzero(rects.primitive == index)
+        if pane.thickness == 0:
+            labelled[own] = True
+            continue
+        # The labelled face is the box's +z or -z face (faces 4, 5): the one on the camera's side.
+        face_center = pane.labelled_face(camera_origin).center
+        caps = own[4:6]
+        labelled[caps[np.argmin(np.linalg.norm(rects.centers[caps] - face_center, axis=1))]] = True
+    return rects, labelled
+
+
+def _pane_plane(pane: Pane, camera_origin, world_to_camera: np.ndarray):
+    """Canonical camera-frame plane (normal (3,), d) and (4, 3) camera-frame corners of the
+    pane's labelled face."""
+    face = pane.labelled_face(camera_origin)
+    normal, offset = geometry.transform_plane(world_to_camera, face.normal, -face.normal @ face.center)
+    normal, offset = geometry.canonical_plane(normal, offset)
+    return normal, float(offset), geometry.transform_points(world_to_camera, face.corners())
+
+
+def _same_plane(a: tuple[np.ndarray, float], b: tuple[np.ndarray, float]) -> bool:
+    # Either sign: a plane with n_z within rounding of 0 may canonicalise either way.
+    return any(
+        np.max(np.abs(a[0] - sign * b[0])) <= COPLANAR_TOLERANCE
+        and abs(a[1] - sign * b[1]) <= COPLANAR_TOLERANCE
+        for sign in (1.0, -1.0)
+    )
+
+
+def _plane_ids(planes: list[tuple[np.ndarray, float]]) -> list[int]:
+    """Plane id 1..P of each plane: the id of the first earlier plane it matches, else a new one."""
+    representatives: list[tuple[np.ndarray, float]] = []
+    ids = []
+    for plane in planes:
+        match = next((i for i, r in enumerate(representatives) if _same_plane(plane, r)), None)
+        if match is None:
+            representatives.append(plane)
+            match = len(representatives) - 1
+        ids.append(match + 1)
+    return ids
+
+
+def _floats(values) -> list[float]:
+    """JSON-ready Python floats (-0.0 written as 0.0)."""
+    return [float(x) + 0.0 for x in np.asarray(values, dtype=np.float64).ravel()]
+
+
+def compute_labels(scene: Scene, width: int, height: int) -> Labels:
+    """All exact labels of `scene` seen by its camera at width x height pixels."""
+    if width <= 0 or height <= 0:
+        raise ValueError(f"image size must be positive, got {width}x{height}")
+    panes = sorted(scene.panes, key=lambda p: p.id)
+    _check_pane_ids(panes)
+    if any(p.thickness < 0 for p in panes):
+        raise ValueError("pane thickness must be >= 0")
+    origin = scene.camera.origin
+    world_to_camera = scene.camera.world_to_camera()
+    K = scene.camera.intrinsics(width, height)
+
+    opaque = RectSet.from_shapes([s.shape for s in scene.surfaces]).transformed(world_to_camera)
+    glass_rects, labelled = _pane_rects(panes, origin)
+    opaque_hits = cast_pixel_rays(opaque, K, width, height)
+    glass_hits = cast_pixel_rays(glass_rects.transformed(world_to_camera), K, width, height)
+
+    rays = geometry.pixel_rays(K, width, height)
+    # Index -1 (no hit) picks the appended entry: not labelled, pane id 0.
+    is_glass = np.append(labelled, False)[glass_hits.rect] & (glass_hits.t < opaque_hits.t)
+    pane_ids = np.array([p.id for p in panes] + [0], dtype=np.uint16)
+    instances = np.where(is_glass, pane_ids[glass_hits.primitive], 0).astype(np.uint16)
+
+    escaped = ~np.isfinite(opaque_hits.t)
+    scene_depth = np.where(escaped, 0.0, opaque_hits.t * rays[..., 2])
+
+    pane_planes = [_pane_plane(p, origin, world_to_camera) for p in panes]
+    plane_of_pane = _plane_ids([(n, d) for n, d, _ in pane_planes])
+    pixel_counts = np.bincount(instances.ravel(), minlength=len(panes) + 1)
+
+    glass_pixels = np.nonzero(instances)
+    glass_ids = instances[glass_pixels]
+    glass_rays = rays[glass_pixels]
+    depth_on_glass = np.zeros(len(glass_ids))
+    plane_ids = np.zeros((height, width), dtype=np.uint16)
+    plane_ids[glass_pixels] = np.array([0] + plane_of_pane, dtype=np.uint16)[glass_ids]
+    planes = []
+    for pane, (normal, offset, corners), plane_id in zip(panes, pane_planes, plane_of_pane):
+        own = glass_ids == pane.id
+        depth_on_glass[own] = geometry.depth_from_plane(normal, offset, glass_rays[own])
+        theta1, theta2 = geometry.angles_from_normal(normal)
+        planes.append(
+            {
+                "id": int(pane.id),
+                "plane_id": int(plane_id),
+                "kind": str(pane.kind),
+                "normal": _floats(normal),
+                "d": float(offset) + 0.0,
+                "theta": _floats([theta1, theta2]),
+                "corners": [_floats(corner) for corner in corners],
+                "pixels": int(pixel_counts[pane.id]),
+            }
+        )
+
+    glass_depth = np.zeros((height, width), dtype=np.float32)
+    glass_depth[glass_pixels] = depth_on_glass
+    return Labels(
+        instances=instances,
+        plane_ids=plane_ids,
+        glass_depth=glass_depth,
+        scene_depth=scene_depth.astype(np.float32),
+        centerness=centerness_map(instances),
+        planes=planes,
+        K=K,
+        world_to_camera=world_to_camera,
+    )
