@@ -10,6 +10,7 @@ overlap, and a killed job resumes by rendering what is missing.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -89,6 +90,9 @@ class RenderJob:
     workers: int = 1
     shard: Shard = field(default_factory=Shard)
     progress: bool = True
+    backend: str = "local"
+    ray_address: str | None = None
+    threads: int | None = None
 
 
 def resolve_scene_file(name_or_path: str | None) -> Path:
@@ -316,13 +320,22 @@ def safe_render_sample(out: str, index: int, seed: int, settings: RenderSettings
     """render_sample, with an exception turned into a failure record (so a worker survives it)."""
     try:
         return render_sample(out, index, seed, settings, config_sha256)
+    except OSError as error:
+        if error.errno in (errno.ENOSPC, errno.EDQUOT):
+            # No point in trying the next sample; render_sample already removed its partial folder.
+            return {"index": index, "fatal": f"no space left on the device writing {out} ({error.strerror})"}
+        return _failure_record(index, error)
     except Exception as error:  # noqa: BLE001 - recorded and retried by the job
-        return {
-            "index": index,
-            "error": f"{error.__class__.__name__}: {error}",
-            "traceback": traceback.format_exc(limit=8),
-            "host": socket.gethostname(),
-        }
+        return _failure_record(index, error)
+
+
+def _failure_record(index: int, error: BaseException) -> dict:
+    return {
+        "index": index,
+        "error": f"{error.__class__.__name__}: {error}",
+        "traceback": traceback.format_exc(limit=8),
+        "host": socket.gethostname(),
+    }
 
 
 # ----------------------------------------------------------------------------- the job
@@ -410,8 +423,12 @@ def run_job(job: RenderJob) -> int:
     from synthglass.render.variant import select_variant
 
     # Select in the parent too: a bad --variant is refused before the run folder is touched.
+    if job.backend not in ("local", "ray"):
+        raise UserError(f"--backend must be local or ray, got {job.backend!r}")
+    if job.backend == "ray":
+        import_ray()
     cores = os.cpu_count() or 1
-    threads = max(1, cores // job.workers)
+    threads = job.threads or max(1, cores // job.workers)
     variant = select_variant(job.variant, threads=threads if job.workers == 1 else 1)
 
     prepare_run_folder(job.out, config)
@@ -448,6 +465,9 @@ def _render_indices(job, variant, threads, todo, sha, manifest, failures_file) -
         for attempt in (1, 2):
             retry = []
             for record in submit([(out, i, seed, settings, sha) for i in pending]):
+                if "fatal" in record:
+                    bar.close()
+                    raise UserError(record["fatal"] + "; free space and rerun the same command to resume")
                 if "error" in record:
                     record["attempt"] = attempt
                     _append_jsonl(failures_file, record)
@@ -478,6 +498,8 @@ class _executor:
         self.job, self.variant, self.threads, self.pool = job, variant, threads, None
 
     def __enter__(self):
+        if self.job.backend == "ray":
+            return self._enter_ray()
         if self.job.workers == 1:
             init_worker(str(self.job.scene_file), self.variant, self.threads)
             return lambda tasks: (safe_render_sample(*task) for task in tasks)
@@ -499,6 +521,44 @@ class _executor:
 
         return submit
 
+    def _enter_ray(self):
+        """Sample indices as Ray tasks; each Ray worker process loads the family once."""
+        ray = import_ray()
+        if not ray.is_initialized():
+            if self.job.ray_address:
+                ray.init(address=self.job.ray_address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
+            self.started_ray = True
+        threads = self.job.threads or 1
+        remote = ray.remote(num_cpus=threads, max_retries=0)(_ray_render_sample)
+        scene_file, variant = str(self.job.scene_file.resolve()), self.variant
+
+        def submit(tasks):
+            pending = [remote.remote(scene_file, variant, threads, *task) for task in tasks]
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                yield ray.get(ready[0])
+
+        return submit
+
     def __exit__(self, *exc_info):
         if self.pool is not None:
             self.pool.shutdown(wait=True, cancel_futures=True)
+        if getattr(self, "started_ray", False):
+            import_ray().shutdown()
+
+
+def import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise UserError("--backend ray needs Ray: pip install 'synthglass[ray]'") from None
+    return ray
+
+
+def _ray_render_sample(scene_file, variant, threads, out, index, seed, settings, config_sha256):
+    """A Ray task: one sample, with the worker process set up on its first task."""
+    if _STATE.family_key != scene_file:
+        init_worker(scene_file, variant, threads)
+    return safe_render_sample(str(Path(out).resolve()), index, seed, settings, config_sha256)

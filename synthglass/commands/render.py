@@ -23,6 +23,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Mitsuba variant: auto (default), llvm_ad_rgb, scalar_rgb or cuda_ad_rgb")
     parser.add_argument("--workers", type=int, default=1, help="render processes on this machine (default 1)")
     parser.add_argument("--shard", default="0/1", help="render only shard i of K (i/K), e.g. a Slurm array task")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="render threads per worker (default: cores / workers; 1 per Ray task)")
+    parser.add_argument("--backend", default="local", choices=["local", "ray"],
+                        help="local processes (default) or Ray tasks over a cluster")
+    parser.add_argument("--address", default=None,
+                        help="Ray cluster address (default: start a local Ray cluster)")
     parser.add_argument("--save-scene", action="store_true", help="also write scene.xml and meshes per sample")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -46,5 +52,8 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         shard=shard,
         progress=not args.no_progress,
+        backend=args.backend,
+        ray_address=args.address,
+        threads=args.threads,
     )
     return run_job(job)

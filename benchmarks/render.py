@@ -1,0 +1,76 @@
+"""Time per sample of the render job, split into its stages.
+
+    python benchmarks/render.py [--scene default] [--n 3] [--width 630 --height 504 --spp 64]
+
+Prints one markdown table: per sample, scene build, Mitsuba load, render, labels, writing, and
+total / render. Targets: labels <= 5% of the render; everything but the render <= 10%.
+The first sample includes Dr.Jit kernel compilation and is reported separately from the mean.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from synthglass import config as family_config
+from synthglass.generate import RenderSettings, init_worker, render_sample, resolve_scene_file
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scene", action="append", default=None, help="family (repeat for several)")
+    parser.add_argument("--n", type=int, default=3, help="samples per family after the warm-up one")
+    parser.add_argument("--width", type=int, default=630)
+    parser.add_argument("--height", type=int, default=504)
+    parser.add_argument("--spp", type=int, default=64)
+    parser.add_argument("--variant", default=None)
+    args = parser.parse_args()
+    settings = RenderSettings(width=args.width, height=args.height, spp=args.spp)
+    rows = []
+    for name in args.scene or ["default"]:
+        scene_file = resolve_scene_file(name)
+        init_worker(str(scene_file), args.variant, None)
+        from synthglass.generate import _STATE
+
+        family_config.load_family(scene_file)
+        out = Path(tempfile.mkdtemp(prefix="synthglass-bench-"))
+        try:
+            records = []
+            for index in range(args.n + 1):
+                start = time.perf_counter()
+                record = render_sample(str(out), index, 0, settings, "benchmark")
+                record["timings"]["total_s"] = time.perf_counter() - start
+                records.append(record)
+        finally:
+            shutil.rmtree(out, ignore_errors=True)
+        for label, chosen in (("first (compiles)", records[:1]), (f"mean of next {args.n}", records[1:])):
+            t = {k: float(np.mean([r["timings"].get(k, 0.0) for r in chosen])) for k in
+                 ("build_s", "load_s", "render_s", "labels_s", "write_s", "total_s")}
+            rows.append((scene_file.stem, label, t))
+        variant = _STATE.variant
+    print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
+          f"python {platform.python_version()}; variant {variant}; date {datetime.date.today()}")
+    print(f"command: python benchmarks/render.py {' '.join(sys.argv[1:])}")
+    print(f"{args.width}x{args.height}, {args.spp} spp\n")
+    print("| family | samples | build s | load s | render s | labels s | write s | total s | labels/render | non-render/render | total/render |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for family, label, t in rows:
+        non_render = t["total_s"] - t["render_s"]
+        print(f"| {family} | {label} | {t['build_s']:.3f} | {t['load_s']:.3f} | {t['render_s']:.2f} | "
+              f"{t['labels_s']:.3f} | {t['write_s']:.3f} | {t['total_s']:.2f} | "
+              f"{100 * t['labels_s'] / t['render_s']:.1f}% | {100 * non_render / t['render_s']:.1f}% | "
+              f"{t['total_s'] / t['render_s']:.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
