@@ -1,0 +1,10 @@
+"""The only package that imports Mitsuba: variant selection, Scene -> Mitsuba, render, export.
+
+- `variant.select_variant`: pick and set the Mitsuba variant (and a working libLLVM) once per process.
+- `scene_spec.scene_spec`: a Scene as meshes, BSDFs and emitters (no mitsuba import).
+- `mitsuba.render_scene`, `mitsuba.pixel_hits`: path-traced images and Mitsuba's first hits.
+- `scene_xml.write_scene_xml`: the same scene as scene.xml + PLY meshes + EXR images.
+- `tonemap`: exposure and the sRGB curve (numpy only).
+
+Importing this package imports nothing from Mitsuba or Dr.Jit.
+"""

@@ -1,0 +1,192 @@
+"""Render a Scene with Mitsuba 3: the project's only path tracer.
+
+`render_scene` loads the scene's `SceneSpec` (see scene_spec.py: meshes, BSDFs, emitters) into a
+Mitsuba scene with `optimize=False` (so the loader never merges panes that share a BSDF: pane k
+stays the shape `pane_<k>`), renders it with `volpath` and a `box` reconstruction filter (the
+default Gaussian filter splats samples into neighbouring pixels in a thread-dependent order, so
+LLVM renders would differ from run to run), and frees it before returning: Dr.Jit bakes object
+ids into its kernels, and a scene left alive would make every later scene compile anew.
+
+Call `synthglass.render.variant.select_variant` once per process before anything here.
+"""
+
+from __future__ import annotations
+
+import gc
+import time
+
+import mitsuba as mi
+import numpy as np
+
+from synthglass.render import tonemap
+from synthglass.render.scene_spec import (
+    RGB, Matrix, MeshSpec, Point, SceneSpec, TextureRef, Vector, scene_spec,
+)
+from synthglass.scene.types import Scene
+
+# Samples per pixel of the albedo/normal guide pass (first-hit quantities: a few samples anti-alias).
+GUIDE_SPP = 4
+GUIDE_AOVS = "albedo:albedo,normal:sh_normal"
+
+
+class _Converter:
+    """Turns SceneSpec plugin descriptions into what mi.load_dict takes, one mi.Bitmap per image."""
+
+    def __init__(self, spec: SceneSpec) -> None:
+        self.spec = spec
+        self.bitmaps: dict[str, mi.Bitmap] = {}
+
+    def bitmap(self, key: str) -> mi.Bitmap:
+        if key not in self.bitmaps:
+            self.bitmaps[key] = mi.Bitmap(np.ascontiguousarray(self.spec.images[key], dtype=np.float32))
+        return self.bitmaps[key]
+
+    def value(self, value):
+        if isinstance(value, dict):
+            return {name: self.value(item) for name, item in value.items()}
+        if isinstance(value, RGB):
+            return {"type": "rgb", "value": list(value.value)}
+        if isinstance(value, Vector):
+            return mi.ScalarVector3f(value.value)
+        if isinstance(value, Point):
+            return mi.ScalarPoint3f(value.value)
+        if isinstance(value, Matrix):
+            return mi.ScalarTransform4f(np.array(value.rows, dtype=np.float64))
+        if isinstance(value, TextureRef):
+            return self.bitmap(value.key)
+        return value
+
+
+def _mesh(spec: MeshSpec, bsdf, emitter) -> mi.Mesh:
+    props = mi.Properties("mesh")
+    props["face_normals"] = True
+    props["bsdf"] = bsdf
+    if emitter is not None:
+        props["emitter"] = emitter
+    mesh = mi.Mesh(spec.id, len(spec.vertices), len(spec.faces), props,
+                   has_vertex_texcoords=spec.uvs is not None)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = np.ascontiguousarray(spec.vertices, dtype=np.float32).ravel()
+    params["faces"] = np.ascontiguousarray(spec.faces, dtype=np.uint32).ravel()
+    if spec.uvs is not None:
+        params["vertex_texcoords"] = np.ascontiguousarray(spec.uvs, dtype=np.float32).ravel()
+    params.update()
+    return mesh
+
+
+def load_spec(spec: SceneSpec) -> mi.Scene:
+    """A live Mitsuba scene of `spec`; shape ids are the MeshSpec ids."""
+    convert = _Converter(spec)
+    bsdfs = {key: mi.load_dict(convert.value(description)) for key, description in spec.bsdfs.items()}
+    description: dict = {
+        "type": "scene",
+        "integrator": convert.value(spec.integrator),
+        "sensor": convert.value(spec.sensor),
+    }
+    for key, emitter in spec.emitters.items():
+        description[key] = convert.value(emitter)
+    for mesh in spec.meshes:
+        emitter = mi.load_dict(convert.value(mesh.emitter)) if mesh.emitter is not None else None
+        description[mesh.id] = _mesh(mesh, bsdfs[mesh.bsdf], emitter)
+    return mi.load_dict(description, optimize=False)
+
+
+def _free() -> None:
+    """Collect what the caller's `del` left in reference cycles, so that no Mitsuba object of the
+    scene stays registered: the next scene then gets the same object ids and the same kernels."""
+    gc.collect()
+
+
+def render_scene(
+    scene: Scene, width: int, height: int, spp: int, max_depth: int, seed: int, guides: bool = False,
+) -> dict:
+    """Path-trace `scene` at width x height with spp samples per pixel and paths of max_depth.
+
+    seed: the sample's render seed (the sampler's seed, reduced modulo 2**32): equal arguments give
+    equal pixels on the same machine, variant and thread count.
+
+    Returns a dict:
+      rgb_linear: (H, W, 3) float32 linear radiance times 2**scene.exposure_ev (non-finite -> 0)
+      rgb: (H, W, 3) uint8 sRGB of rgb_linear (clipped, tonemap.tonemap_srgb8)
+      albedo, normal: (H, W, 3) float32, only with guides=True: first-hit albedo and world-frame
+        shading normal (averaged over the pixel, so not unit at edges) from a separate
+        GUIDE_SPP-sample `aov` pass, for a denoiser; they do not change rgb
+      timings: wall seconds: load_s (Scene -> Mitsuba, loading), render_s (path tracing and
+        reading the image back), tonemap_s, and guides_s with guides=True
+    """
+    start = time.perf_counter()
+    spec = scene_spec(scene, width, height, spp, max_depth, seed)
+    mi_scene = load_spec(spec)
+    loaded = time.perf_counter()
+    image = mi.render(mi_scene, spp=spp, seed=0)
+    radiance = np.array(image, dtype=np.float32)[..., :3]
+    del image
+    rendered = time.perf_counter()
+    result = {}
+    timings = {"load_s": loaded - start, "render_s": rendered - loaded}
+    if guides:
+        aov = mi.load_dict({"type": "aov", "aovs": GUIDE_AOVS})
+        channels = np.array(mi.render(mi_scene, integrator=aov, spp=GUIDE_SPP, seed=0), dtype=np.float32)
+        result["albedo"] = np.ascontiguousarray(channels[..., 0:3])
+        result["normal"] = np.ascontiguousarray(channels[..., 3:6])
+        del aov, channels
+        timings["guides_s"] = time.perf_counter() - rendered
+    del mi_scene
+    _free()
+    start = time.perf_counter()
+    linear = tonemap.apply_exposure(radiance, scene.exposure_ev)
+    result["rgb_linear"] = linear
+    result["rgb"] = tonemap.tonemap_srgb8(linear)
+    timings["tonemap_s"] = time.perf_counter() - start
+    result["timings"] = timings
+    return result
+
+
+def _pixel_film_positions(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """Film positions ((u + 0.5) / W, (v + 0.5) / H) of all pixel centres, row-major."""
+    v, u = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
+    return ((u.ravel() + 0.5) / width).astype(np.float32), ((v.ravel() + 0.5) / height).astype(np.float32)
+
+
+def pixel_hits(scene: Scene, width: int, height: int) -> dict:
+    """First shape hit by one ray through each pixel centre, traced through Mitsuba's own sensor.
+
+    Returns {"ids": list of the Mitsuba scene's shape ids, "index": (H, W) int32 into ids, -1 where
+    the ray escapes, "shape_id": (H, W) str array ("" where it escapes), "position": (H, W, 3)
+    float64 world hit points si.p (0 where it escapes)}. The ground truth of label tests.
+    """
+    mi_scene = load_spec(scene_spec(scene, width, height, 1, 1, 0))
+    sensor = mi_scene.sensors()[0]
+    shapes = list(mi_scene.shapes())
+    ids = [shape.id() for shape in shapes]
+    film_u, film_v = _pixel_film_positions(width, height)
+    count = width * height
+    index = np.full(count, -1, dtype=np.int32)
+    position = np.zeros((count, 3), dtype=np.float64)
+    if mi.variant().startswith("scalar"):
+        for i in range(count):
+            ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f(film_u[i], film_v[i]), mi.Point2f(0.5, 0.5))
+            si = mi_scene.ray_intersect(ray)
+            if si.is_valid():
+                index[i] = ids.index(si.shape.id())
+                position[i] = np.array(si.p, dtype=np.float64)
+    else:
+        ray, _ = sensor.sample_ray(
+            mi.Float(0.0), mi.Float(0.5), mi.Point2f(film_u, film_v), mi.Point2f(0.5, 0.5)
+        )
+        si = mi_scene.ray_intersect(ray)
+        valid = np.array(si.is_valid(), dtype=bool)
+        position[valid] = np.array(si.p, dtype=np.float64).T[valid]
+        for k, shape in enumerate(shapes):
+            index[np.array(si.shape == mi.ShapePtr(shape), dtype=bool) & valid] = k
+        del ray, si
+    del sensor, shapes, mi_scene
+    _free()
+    names = np.array(ids + [""])
+    index = index.reshape(height, width)
+    return {
+        "ids": ids,
+        "index": index,
+        "shape_id": names[index],
+        "position": position.reshape(height, width, 3),
+    }
