@@ -1,0 +1,178 @@
+# The default scene family. Every random quantity is listed with its range:
+# [lo, hi] is drawn uniformly per scene, a single number is fixed, {option: weight} is a
+# weighted choice. Units: metres, degrees where a name ends in _deg.
+
+family: "default"
+builder: "room"
+description: >-
+  An indoor room with windows, glass doors, floor-to-ceiling partitions and coplanar rows of
+  panes; handheld and robot camera heights; day and night.
+
+# camera placement and intrinsics
+camera:
+  # horizontal field of view in degrees; fixed at the real camera's (fx 1250 px at 1280 px) because
+  # the network has no intrinsics input; a [lo, hi] range randomises focal length
+  fov_x_deg: 54.22489285591147
+  # image width / height the visibility check assumes (the real 1280 x 1024 sensor)
+  aspect_ratio: 1.25
+  # camera height band: handheld or robot-mounted
+  height_mode: {handheld: 0.5, robot: 0.5}
+  # camera height above the floor, handheld
+  height_handheld_m: [1.2, 1.8]
+  # camera height above the floor, robot-mounted
+  height_robot_m: [0.4, 0.8]
+  # perpendicular distance from the camera to the plane of the aimed glass
+  distance_to_glass_m: [0.4, 6.0]
+  # horizontal angle between the aimed glass's normal and the line from the camera to the aim point
+  # (0 = square on)
+  oblique_angle_deg: [-55.0, 55.0]
+  # horizontal turn of the optical axis away from the aim point
+  yaw_jitter_deg: [-15.0, 15.0]
+  # elevation of the optical axis above horizontal, handheld
+  pitch_handheld_deg: [-20.0, 15.0]
+  # elevation of the optical axis above horizontal, robot-mounted
+  pitch_robot_deg: [-5.0, 25.0]
+  # rotation about the optical axis
+  roll_deg: [-3.0, 3.0]
+  # how far from the centre of the aimed glass the aim point lies, as a fraction of its half width
+  # and half height
+  aim_extent: [0.0, 0.8]
+  # least fraction of the image that glass (ignoring occluders) must cover
+  min_glass_fraction: 0.03
+  # camera draws before falling back to a square-on view
+  max_attempts: 64
+
+# room shell
+room:
+  # room extent along x
+  width_m: [4.0, 10.0]
+  # room extent along z
+  depth_m: [4.0, 12.0]
+  # floor to ceiling
+  height_m: [2.5, 3.6]
+
+# glass panes, frames and mullions
+panes:
+  # glass panes in the scene
+  count: [1, 10]
+  # kinds of glass element, drawn until the pane count is used up: window_band (a row of windows
+  # separated by mullions in an outer wall), door (glass door leaves in an outer wall), partition (a
+  # floor-to-ceiling glass wall across the room; at most one)
+  elements: {window_band: 0.45, door: 0.2, partition: 0.35}
+  # panes side by side in one window band
+  window_panes: [1, 5]
+  # width of one window pane
+  window_pane_width_m: [0.6, 1.6]
+  # a window band runs from floor to ceiling (probability in [0, 1])
+  window_full_height_probability: 0.25
+  # height of a window opening above the floor
+  window_sill_m: [0.3, 1.0]
+  # height of a window opening (clipped to fit below the ceiling)
+  window_height_m: [1.0, 2.2]
+  # a tall window band is split by a transom into an upper and a lower row (coplanar) (probability
+  # in [0, 1])
+  window_transom_probability: 0.2
+  # leaves of a glass door
+  door_leaves: [1, 2]
+  # width of one door leaf
+  door_width_m: [0.8, 1.1]
+  # height of a door leaf (clipped below the ceiling)
+  door_height_m: [2.0, 2.4]
+  # panes side by side in a partition
+  partition_panes: [2, 6]
+  # width of one partition pane
+  partition_pane_width_m: [0.8, 1.6]
+  # partition panes are butt-jointed without mullions (probability in [0, 1])
+  partition_frameless_probability: 0.3
+  # a partition stands on a solid base instead of reaching the floor (probability in [0, 1])
+  partition_base_probability: 0.25
+  # height of a partition's solid base
+  partition_base_height_m: [0.8, 1.1]
+  # one partition pane is a door leaf (only without a base) (probability in [0, 1])
+  partition_door_probability: 0.3
+  # face width of frames around glass
+  frame_width_m: [0.04, 0.1]
+  # face width of mullions between panes
+  mullion_width_m: [0.04, 0.1]
+  # depth of frames and mullions across the glass
+  frame_depth_m: [0.06, 0.15]
+  # glass thickness; 0 = thin sheet
+  thickness_m: 0.0
+  # index of refraction of the glass
+  ior: [1.45, 1.55]
+  # how far the transmittance departs from white towards green/blue
+  tint_strength: [0.0, 0.08]
+  # glass surface roughness; 0 = clear
+  roughness: 0.0
+
+# lights and exposure
+lighting:
+  # lighting condition
+  mode: {day: 0.6, night: 0.4}
+  # day sky radiance at the horizon
+  sky_radiance: [0.5, 2.0]
+  # night sky radiance
+  night_sky_radiance: [0.0, 0.03]
+  # sun irradiance (day)
+  sun_irradiance: [3.0, 10.0]
+  # sun elevation above the horizon
+  sun_elevation_deg: [10.0, 65.0]
+  # the sun's azimuth is chosen so that it shines in through an outer glass element (probability in
+  # [0, 1])
+  sun_through_window_probability: 0.7
+  # radiance of a ceiling panel
+  ceiling_light_radiance: [5.0, 20.0]
+  # side of a square ceiling panel
+  ceiling_light_size_m: [0.3, 0.8]
+  # distance between ceiling panels
+  ceiling_light_spacing_m: [1.8, 3.2]
+  # colour temperature of the ceiling lights
+  color_temperature_k: [2700.0, 6500.0]
+  # the ceiling lights are on in daylight too (always when no glass looks outside) (probability in
+  # [0, 1])
+  lights_on_by_day_probability: 0.4
+  # linear value the log-average image radiance is exposed to (scene.exposure_ev)
+  exposure_key: 0.18
+  # random stops added to the exposure
+  exposure_jitter_ev: [-0.5, 0.5]
+
+# surface materials and textures
+materials:
+  # procedural numpy textures (false: plain colours)
+  textures: true
+  # side of each procedural texture in pixels
+  texture_px: 128
+  # floor finish
+  floor: {wood: 0.35, tiles: 0.25, carpet: 0.2, concrete: 0.2}
+  # wall finish
+  walls: {plaster: 0.5, paint: 0.3, brick: 0.2}
+  # frame finish
+  frames: {aluminium: 0.4, white: 0.3, black: 0.2, wood: 0.1}
+  # brightness of walls and ceiling
+  wall_albedo: [0.45, 0.85]
+
+# occluding furniture
+furniture:
+  # place furniture
+  enabled: true
+  # furniture items tried (fewer when the room is full)
+  count: [2, 10]
+  # kinds of furniture
+  kinds: {table: 0.25, chair: 0.1, shelf: 0.15, cabinet: 0.2, person: 0.15, plant: 0.15}
+  # an item is placed just in front of glass (probability in [0, 1])
+  near_glass_probability: 0.35
+
+# scenery behind outer glass
+exterior:
+  # ground and buildings outside (false: only the sky)
+  enabled: true
+  # height of the room's floor above the ground outside (upper storeys)
+  ground_below_floor_m: [0.05, 12.0]
+  # ground outside
+  ground: {grass: 0.4, asphalt: 0.4, paving: 0.2}
+  # buildings around the room
+  buildings: [3, 12]
+  # distance of a building from the room
+  building_distance_m: [10.0, 60.0]
+  # building height
+  building_height_m: [6.0, 40.0]

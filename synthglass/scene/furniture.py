@@ -1,0 +1,244 @@
+"""Furniture made of boxes (tables, chairs, shelves, cabinets, people, plants) placed on the floor.
+
+An item is built in its own frame (x across, y up from the floor, z towards its front), then
+turned about y and moved. Items never overlap each other, frames, door swings or a partition,
+and stand `CLEARANCE` above the floor so that no box face lies in the floor's plane.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthglass.config import FurnitureConfig
+from synthglass.scene.materials import Palette
+from synthglass.scene.room import GlassElement, Wall
+from synthglass.scene.sampling import CLEARANCE, aabb_box, bernoulli, yaw_rotation
+from synthglass.scene.types import Box, Material, Surface
+
+_Part = tuple[str, np.ndarray, np.ndarray, Material]  # name, local lo, local hi, material
+
+
+@dataclass(eq=False)
+class FurnitureItem:
+    """A placed item: its surfaces and the oriented box that bounds them (for clearance tests)."""
+
+    kind: str
+    surfaces: list[Surface]
+    bounds: Box
+
+
+def _part(name: str, lo, hi, material: Material) -> _Part:
+    return name, np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64), material
+
+
+def _table(rng, palette: Palette) -> list[_Part]:
+    w, d, h = rng.uniform(0.8, 2.0), rng.uniform(0.6, 1.0), rng.uniform(0.72, 0.76)
+    top_material = palette.wood if bernoulli(rng, 0.6) else palette.plastic[0]
+    return [_part("top", [-w / 2, h - 0.03, -d / 2], [w / 2, h, d / 2], top_material),
+            *_legs(w / 2, d / 2, 0.06, 0.05, h - 0.03, palette.metal)]
+
+
+def _legs(half_x: float, half_z: float, inset: float, thickness: float, top: float,
+          material: Material) -> list[_Part]:
+    """Four square legs from the floor to `top`, `inset` in from the corners of a footprint."""
+    legs = []
+    for i, (x, z) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)]):
+        cx, cz, r = x * (half_x - inset), z * (half_z - inset), thickness / 2
+        legs.append(_part(f"leg{i}", [cx - r, CLEARANCE, cz - r], [cx + r, top, cz + r], material))
+    return legs
+
+
+def _chair(rng, palette: Palette) -> list[_Part]:
+    w, seat = rng.uniform(0.42, 0.5), rng.uniform(0.43, 0.47)
+    back_top = seat + rng.uniform(0.35, 0.5)
+    material = palette.plastic[int(rng.integers(len(palette.plastic)))]
+    return [_part("seat", [-w / 2, seat - 0.04, -w / 2], [w / 2, seat, w / 2], material),
+            _part("back", [-w / 2, seat, -w / 2], [w / 2, back_top, -w / 2 + 0.04], material),
+            *_legs(w / 2, w / 2, 0.03, 0.03, seat - 0.04, palette.metal)]
+
+
+def _shelf(rng, palette: Palette, max_height: float) -> list[_Part]:
+    """A bookcase: sides, top, back, boards, and books standing on the boards."""
+    w, d = rng.uniform(0.8, 1.6), rng.uniform(0.3, 0.45)
+    h = min(rng.uniform(1.2, 2.2), max_height)
+    t = 0.02
+    x0, x1, z0, z1 = -w / 2, w / 2, -d / 2, d / 2
+    body = palette.wood if bernoulli(rng, 0.5) else palette.plastic[1]
+    parts = [_part("side0", [x0, CLEARANCE, z0], [x0 + t, h - t, z1], body),
+             _part("side1", [x1 - t, CLEARANCE, z0], [x1, h - t, z1], body),
+             _part("top", [x0, h - t, z0], [x1, h, z1], body),
+             _part("back", [x0 + t, CLEARANCE, z0], [x1 - t, h - t, z0 + 0.01], body)]
+    levels = max(2, int((h - t) // 0.38))
+    spacing = (h - t - CLEARANCE) / levels
+    for level in range(levels):
+        y = CLEARANCE + level * spacing
+        parts.append(_part(f"board{level}", [x0 + t, y, z0 + 0.01], [x1 - t, y + t, z1], body))
+        x = x0 + t + rng.uniform(0.0, 0.1)
+        for book in range(int(rng.integers(0, 9))):
+            bw, bh = rng.uniform(0.02, 0.06), rng.uniform(0.15, 0.3)
+            bd = rng.uniform(0.12, min(0.25, d - 0.04))
+            if x + bw > x1 - t - 0.01 or t + bh > spacing - 0.01:
+                break
+            color = palette.fabric[int(rng.integers(len(palette.fabric)))]
+            lo, hi = [x, y + t, z0 + 0.02], [x + bw, y + t + bh, z0 + 0.02 + bd]
+            parts.append(_part(f"book{level}_{book}", lo, hi, color))
+            x += bw + rng.uniform(0.0, 0.02)
+    return parts
+
+
+def _cabinet(rng, palette: Palette, max_height: float) -> list[_Part]:
+    w, d, h = rng.uniform(0.5, 1.2), rng.uniform(0.4, 0.6), min(rng.uniform(0.7, 1.9), max_height)
+    plastic = palette.plastic[int(rng.integers(len(palette.plastic)))]
+    material = plastic if bernoulli(rng, 0.6) else palette.wood
+    return [_part("body", [-w / 2, CLEARANCE, -d / 2], [w / 2, h, d / 2], material)]
+
+
+def _person(rng, palette: Palette) -> list[_Part]:
+    """A standing person: two legs, a torso and a head."""
+    height = rng.uniform(1.55, 1.9)
+    legs, torso = 0.47 * height, 0.35 * height
+    half_w, half_d = rng.uniform(0.2, 0.25), rng.uniform(0.1, 0.14)
+    trousers, shirt = (palette.fabric[int(i)] for i in rng.integers(len(palette.fabric), size=2))
+    skin_tone = np.array([0.6, 0.38, 0.28]) * rng.uniform(0.25, 1.0)
+    skin = Material(base_color=tuple(float(c) for c in skin_tone), name="skin")
+    leg_z = (-half_d + 0.03, half_d - 0.03)
+    return [_part("leg0", [-half_w + 0.04, CLEARANCE, leg_z[0]], [-0.02, legs, leg_z[1]], trousers),
+            _part("leg1", [0.02, CLEARANCE, leg_z[0]], [half_w - 0.04, legs, leg_z[1]], trousers),
+            _part("torso", [-half_w, legs, -half_d], [half_w, legs + torso, half_d], shirt),
+            _part("head", [-0.09, legs + torso, -0.1], [0.09, height, 0.1], skin)]
+
+
+def _plant(rng, palette: Palette, max_height: float) -> list[_Part]:
+    pot, pot_h = rng.uniform(0.25, 0.45), rng.uniform(0.25, 0.45)
+    crown, crown_h = pot * rng.uniform(1.2, 1.8), min(rng.uniform(0.4, 1.2), max_height - pot_h)
+    top = pot_h + crown_h
+    return [_part("pot", [-pot / 2, CLEARANCE, -pot / 2], [pot / 2, pot_h, pot / 2], palette.plastic[2]),
+            _part("crown", [-crown / 2, pot_h, -crown / 2], [crown / 2, top, crown / 2], palette.foliage)]
+
+
+def _make_parts(kind: str, rng, palette: Palette, room_height: float) -> list[_Part]:
+    max_height = room_height - 0.3
+    if kind == "table":
+        return _table(rng, palette)
+    if kind == "chair":
+        return _chair(rng, palette)
+    if kind == "shelf":
+        return _shelf(rng, palette, max_height)
+    if kind == "cabinet":
+        return _cabinet(rng, palette, max_height)
+    if kind == "person":
+        return _person(rng, palette)
+    return _plant(rng, palette, max_height)
+
+
+def _footprint(box: Box) -> np.ndarray:
+    """(4, 2) xz corners of a box turned about y only."""
+    u, w = box.rotation[[0, 2], 0] * box.half_extents[0], box.rotation[[0, 2], 2] * box.half_extents[2]
+    c = box.center[[0, 2]]
+    return np.stack([c - u - w, c + u - w, c + u + w, c - u + w])
+
+
+def _polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Separating-axis test of two convex quadrilaterals (4, 2)."""
+    for polygon in (a, b):
+        edges = np.roll(polygon, -1, axis=0) - polygon
+        for normal in np.stack([-edges[:, 1], edges[:, 0]], axis=1):
+            pa, pb = a @ normal, b @ normal
+            if pa.max() <= pb.min() or pb.max() <= pa.min():
+                return False
+    return True
+
+
+def boxes_overlap(a: Box, b: Box) -> bool:
+    """Overlap of two boxes turned about y only (footprints and height intervals)."""
+    if a.center[1] + a.half_extents[1] <= b.center[1] - b.half_extents[1]:
+        return False
+    if b.center[1] + b.half_extents[1] <= a.center[1] - a.half_extents[1]:
+        return False
+    return _polygons_overlap(_footprint(a), _footprint(b))
+
+
+class _Obstacles:
+    """Boxes turned about y, with their world bounds kept as arrays for a fast first rejection."""
+
+    def __init__(self, boxes: list[Box]):
+        self.boxes: list[Box] = []
+        self.lo = np.empty((0, 3))
+        self.hi = np.empty((0, 3))
+        for box in boxes:
+            self.add(box)
+
+    def add(self, box: Box) -> None:
+        extent = np.abs(box.rotation) @ box.half_extents
+        self.boxes.append(box)
+        self.lo = np.vstack([self.lo, box.center - extent])
+        self.hi = np.vstack([self.hi, box.center + extent])
+
+    def hit(self, box: Box) -> bool:
+        extent = np.abs(box.rotation) @ box.half_extents
+        near = np.all((self.lo < box.center + extent) & (box.center - extent < self.hi), axis=1)
+        return any(boxes_overlap(box, self.boxes[i]) for i in np.flatnonzero(near))
+
+
+def _item_pose(rng, mode: str, half: np.ndarray, width: float, depth: float, walls: list[Wall],
+               elements: list[GlassElement]) -> tuple[np.ndarray, float]:
+    """(x, z) position of the item's local origin and its yaw for a placement mode."""
+    if mode == "wall":  # back against a wall, facing into the room
+        wall = walls[int(rng.integers(len(walls)))]
+        s = rng.uniform(half[0], wall.length - half[0])
+        position = wall.point(s, 0.0, half[2] + 0.01)
+        inward = wall.inward
+        return position[[0, 2]], float(np.arctan2(inward[0], inward[2]))
+    if mode == "glass":  # just in front of some glass, on a side the camera may view it from
+        element = elements[int(rng.integers(len(elements)))]
+        side = element.sides[int(rng.integers(len(element.sides)))]
+        s0, s1 = element.glass[:2]
+        gap = max(half[0], half[2]) + rng.uniform(0.2, 1.0)
+        position = element.wall.point(rng.uniform(s0, s1), 0.0, side * gap)
+        return position[[0, 2]], float(rng.uniform(-np.pi, np.pi))
+    yaw = float(rng.choice([0, 0.5, 1, 1.5]) * np.pi + rng.uniform(-0.2, 0.2))  # mostly square to the walls
+    return np.array([rng.uniform(0, width), rng.uniform(0, depth)]), yaw
+
+
+def place_furniture(config: FurnitureConfig, rng: np.random.Generator, palette: Palette, width: float,
+                    depth: float, height: float, walls: list[Wall],
+                    elements: list[GlassElement]) -> list[FurnitureItem]:
+    """Up to `config.count` items, each tried at a few poses; items that do not fit are dropped."""
+    if not config.enabled:
+        return []
+    obstacles = _Obstacles([box for element in elements for box in element.frames + element.keepouts])
+    items: list[FurnitureItem] = []
+    for number in range(config.count.sample(rng)):
+        kind = config.kinds.sample(rng)
+        parts = _make_parts(kind, rng, palette, height)
+        lo = np.min([p[1] for p in parts], axis=0)
+        hi = np.max([p[2] for p in parts], axis=0)
+        # Centre the item so that its footprint is symmetric about the local origin.
+        shift = np.array([(lo[0] + hi[0]) / 2, 0.0, (lo[2] + hi[2]) / 2])
+        half = (hi - lo) / 2
+        if bernoulli(rng, config.near_glass_probability):
+            mode = "glass"
+        else:
+            mode = "wall" if kind in ("shelf", "cabinet") or bernoulli(rng, 0.3) else "free"
+        for _ in range(8):
+            xz, yaw = _item_pose(rng, mode, half, width, depth, walls, elements)
+            rotation = yaw_rotation(yaw)
+            center = np.array([xz[0], (lo[1] + hi[1]) / 2, xz[1]])
+            bounds = Box(center, rotation, half)
+            corners = _footprint(bounds)
+            inside = np.all(corners > 0.005) and np.all(corners < np.array([width, depth]) - 0.005)
+            if inside and not obstacles.hit(bounds):
+                break
+        else:
+            continue
+        surfaces = []
+        for name, part_lo, part_hi, material in parts:
+            local = aabb_box(part_lo - shift, part_hi - shift)
+            world_center = np.array([xz[0], 0.0, xz[1]]) + rotation @ local.center
+            surfaces.append(Surface(f"{kind}{number}_{name}", Box(world_center, rotation, local.half_extents),
+                                    material, "furniture"))
+        items.append(FurnitureItem(kind, surfaces, bounds))
+        obstacles.add(bounds)
+    return items

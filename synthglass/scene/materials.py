@@ -1,0 +1,94 @@
+"""Materials of a scene: procedural textures or plain colours, all linear RGB in [0, 1]."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from synthglass.config import MaterialsConfig
+from synthglass.scene import textures
+from synthglass.scene.types import Material
+
+_FRAME_COLORS = {
+    "aluminium": ((0.55, 0.56, 0.58), "metal", 0.35),
+    "white": ((0.8, 0.8, 0.78), "plastic", 0.4),
+    "black": ((0.03, 0.03, 0.03), "plastic", 0.4),
+    "wood": ((0.3, 0.17, 0.08), "diffuse", 0.6),
+}
+_FLOOR_TEXTURE_M = {"wood": 1.1, "tiles": 2.0, "carpet": 0.6, "concrete": 2.5}
+_GROUND_TEXTURE_M = {"grass": 3.0, "asphalt": 4.0, "paving": 2.4}
+
+
+@dataclass(eq=False)
+class Palette:
+    """The materials one scene uses, shared between surfaces of the same kind."""
+
+    floor: Material
+    walls: Material
+    ceiling: Material
+    frames: Material
+    wood: Material
+    fabric: list[Material]
+    plastic: list[Material]
+    metal: Material
+    foliage: Material
+    ground: Material
+    facades: list[Material]
+
+
+def _textured(name: str, texture: np.ndarray, size_m: float, use_texture: bool, kind="diffuse",
+              roughness=0.5) -> Material:
+    return Material(base_color=textures.mean_color(texture), kind=kind, roughness=roughness,
+                    texture=texture if use_texture else None, texture_size_m=size_m, name=name)
+
+
+def _color(rng: np.random.Generator, lo: float, hi: float, saturation: float) -> tuple[float, float, float]:
+    """A random colour of brightness in [lo, hi] and chroma up to `saturation`."""
+    grey = rng.uniform(lo, hi)
+    hue = rng.uniform(-1.0, 1.0, 3) * saturation
+    return tuple(float(np.clip(grey * (1.0 + h), 0.0, 1.0)) for h in hue)
+
+
+def sample_palette(config: MaterialsConfig, rng: np.random.Generator, ground_kind: str) -> Palette:
+    size, use = config.texture_px, config.textures
+    floor_kind = config.floor.sample(rng)
+    floor_texture = {
+        "wood": lambda: textures.wood_planks(rng, size),
+        "tiles": lambda: textures.tiles(rng, size),
+        "carpet": lambda: textures.carpet(rng, size),
+        "concrete": lambda: textures.concrete(rng, size),
+    }[floor_kind]()
+    floor = _textured(f"floor_{floor_kind}", floor_texture, _FLOOR_TEXTURE_M[floor_kind], use,
+                      "plastic" if floor_kind in ("wood", "tiles") else "diffuse", 0.3)
+
+    albedo = config.wall_albedo.sample(rng)
+    wall_color = _color(rng, albedo * 0.9, albedo, 0.08)
+    wall_kind = config.walls.sample(rng)
+    if wall_kind == "brick":
+        walls = _textured("wall_brick", textures.brick(rng, size), 0.6, use)
+    elif wall_kind == "plaster":
+        walls = _textured("wall_plaster", textures.plaster(rng, size, wall_color), 1.5, use)
+    else:
+        walls = Material(base_color=wall_color, name="wall_paint")
+    ceiling = _textured("ceiling", textures.plaster(rng, size, (albedo,) * 3), 1.5, use)
+
+    frame_kind = config.frames.sample(rng)
+    color, kind, roughness = _FRAME_COLORS[frame_kind]
+    frames = Material(base_color=color, kind=kind, roughness=roughness, name=f"frame_{frame_kind}")
+
+    wood = _textured("wood", textures.wood_planks(rng, size, boards=3), 0.6, use, "plastic", 0.4)
+    fabric = [Material(base_color=_color(rng, 0.05, 0.6, 0.6), name=f"fabric{i}") for i in range(4)]
+    plastic = [Material(base_color=_color(rng, 0.1, 0.8, 0.4), kind="plastic", roughness=0.3,
+                        name=f"plastic{i}") for i in range(3)]
+    metal = Material(base_color=(0.6, 0.6, 0.62), kind="metal", roughness=0.3, name="metal")
+    foliage = _textured("foliage", textures.grass(rng, size), 0.5, use)
+
+    ground_texture = {
+        "grass": lambda: textures.grass(rng, size),
+        "asphalt": lambda: textures.asphalt(rng, size),
+        "paving": lambda: textures.tiles(rng, size, count=8, grout=0.01),
+    }[ground_kind]()
+    ground = _textured(f"ground_{ground_kind}", ground_texture, _GROUND_TEXTURE_M[ground_kind], use)
+    facades = [_textured(f"facade{i}", textures.facade(rng, size), 14.0, use) for i in range(2)]
+    return Palette(floor, walls, ceiling, frames, wood, fabric, plastic, metal, foliage, ground, facades)

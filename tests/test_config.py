@@ -1,0 +1,166 @@
+"""Scene-family configs: the default family loads, round-trips, and bad files are one-line UserErrors."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+import yaml
+
+from synthglass.config import (
+    BUILDER_NAMES,
+    Choice,
+    FamilyConfig,
+    IntRange,
+    Range,
+    config_from_dict,
+    config_sha256,
+    config_to_dict,
+    field_docs,
+    load_family,
+)
+from synthglass.errors import UserError
+from synthglass.scene import BUILDERS
+
+DEFAULT = Path(__file__).resolve().parents[1] / "scenes" / "default.yaml"
+
+
+def write(tmp_path: Path, text: str, name: str = "family.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def error_of(path: Path) -> str:
+    with pytest.raises(UserError) as caught:
+        load_family(path)
+    message = str(caught.value)
+    assert "\n" not in message
+    return message
+
+
+def test_default_family_loads_with_the_documented_values():
+    config = load_family(DEFAULT)
+    assert config.family == "default" and config.builder == "room"
+    assert config.camera.height_handheld_m == Range(1.2, 1.8)
+    assert config.camera.height_robot_m == Range(0.4, 0.8)
+    assert config.panes.count == IntRange(1, 10)
+    assert set(config.lighting.mode.options) == {"day", "night"}
+    # Real camera: 1280 px of 4.8 um behind 6 mm -> fx = 1250 px -> 2 atan(640 / 1250).
+    assert config.camera.fov_x_deg.lo == config.camera.fov_x_deg.hi == pytest.approx(54.2249, abs=1e-4)
+
+
+def test_default_file_lists_every_field_with_a_docstring():
+    raw = yaml.safe_load(DEFAULT.read_text())
+    listed = {"family", "builder", "description"}
+    for section, values in raw.items():
+        if isinstance(values, dict):
+            listed.add(section)
+            listed.update(f"{section}.{key}" for key in values)
+    docs = field_docs()
+    assert set(docs) == listed
+    assert all(doc.strip() for doc in docs.values())
+
+
+def test_builder_names_match_the_registry():
+    assert set(BUILDER_NAMES) == set(BUILDERS)
+
+
+def test_resolved_config_round_trips_through_yaml(tmp_path):
+    config = load_family(DEFAULT)
+    path = write(tmp_path, yaml.safe_dump(config_to_dict(config), sort_keys=False), "config.yaml")
+    again = load_family(path)
+    assert again == config
+    assert config_sha256(again) == config_sha256(config)
+
+
+def test_sha256_is_stable_and_follows_the_values():
+    config = load_family(DEFAULT)
+    assert config_sha256(config) == config_sha256(load_family(DEFAULT))
+    camera = dataclasses.replace(config.camera, height_robot_m=Range(0.4, 0.7))
+    changed = dataclasses.replace(config, camera=camera)
+    assert config_sha256(changed) != config_sha256(config)
+    assert len(config_sha256(config)) == 64
+
+
+def test_partial_file_keeps_defaults_and_scalars_are_fixed(tmp_path):
+    path = write(tmp_path, "family: small\nroom:\n  width_m: 5\ncamera:\n  height_mode: robot\n")
+    config = load_family(path)
+    assert config.room.width_m == Range(5.0, 5.0)
+    assert config.room.depth_m == FamilyConfig().room.depth_m
+    assert config.camera.height_mode == Choice((("robot", 1.0),))
+
+
+@pytest.mark.parametrize(
+    "text, key, value",
+    [
+        ("family: f\ncamera:\n  heigth_handheld_m: [1.2, 1.8]\n", "camera.heigth_handheld_m", "[1.2, 1.8]"),
+        ("family: f\ncamera:\n  height_handheld_m: [1.2, 9.5]\n", "camera.height_handheld_m", "9.5"),
+        ("family: f\nroom:\n  width_m: [7, 5]\n", "room.width_m", "[7, 5]"),
+        ("family: f\ncamera:\n  height_handheld_m: high\n", "camera.height_handheld_m", "high"),
+        ("family: f\npanes:\n  count: [1, 2.5]\n", "panes.count", "2.5"),
+        ("family: f\nmaterials:\n  textures: 3\n", "materials.textures", "3"),
+        ("family: f\nlighting:\n  mode: {day: 1, dusk: 2}\n", "lighting.mode.dusk", "2"),
+        ("family: f\nlighting:\n  mode: {day: -1}\n", "lighting.mode.day", "-1"),
+        ("family: f\npanes:\n  partition_door_probability: 1.5\n", "panes.partition_door_probability", "1.5"),
+        ("family: f\nroom: 4\n", "room", "4"),
+        ("family: f\nbuilder: castle\n", "builder", "castle"),
+        ("family: f\nlights: {}\n", "lights", "{}"),
+        ("family: f\nroom:\n  height_m: 1.9\n", "room.height_m", "1.9"),
+        ("family: f\nexterior:\n  buildings: 1e3\n", "exterior.buildings", "1e3"),
+    ],
+)
+def test_bad_values_name_file_key_and_value(tmp_path, text, key, value):
+    message = error_of(write(tmp_path, text))
+    assert "family.yaml" in message
+    assert key in message
+    assert value in message
+
+
+def test_missing_file_is_named(tmp_path):
+    message = error_of(tmp_path / "nowhere.yaml")
+    assert "nowhere.yaml" in message
+
+
+def test_malformed_yaml_names_file_and_line(tmp_path):
+    message = error_of(write(tmp_path, "family: f\ncamera:\n  fov_x_deg: [50, 60\n  roll_deg: 1\n"))
+    assert "family.yaml" in message and "malformed YAML" in message and "line" in message
+
+
+def test_top_level_must_be_a_mapping_with_a_family(tmp_path):
+    assert "top level" in error_of(write(tmp_path, "- a\n- b\n"))
+    assert "family" in error_of(write(tmp_path, "room: {}\n"))
+    assert "family" in error_of(write(tmp_path, ""))
+
+
+def test_mix_loads_members_relative_to_itself_and_round_trips(tmp_path):
+    (tmp_path / "sub").mkdir()
+    write(tmp_path / "sub", "family: small\nroom:\n  width_m: 5\n", "small.yaml")
+    mix = write(tmp_path, "family: blend\nbuilder: mix\nmix:\n  - {file: sub/small.yaml, weight: 2}\n"
+                f"  - {{file: {DEFAULT}, weight: 1}}\n", "mix.yaml")
+    config = load_family(mix)
+    assert [m.config.family for m in config.mix] == ["small", "default"]
+    assert [m.weight for m in config.mix] == [2.0, 1.0]
+    resolved = write(tmp_path, yaml.safe_dump(config_to_dict(config)), "resolved.yaml")
+    assert load_family(resolved) == config
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("family: m\nbuilder: mix\nmix:\n  - {file: absent.yaml, weight: 1}\n", "absent.yaml"),
+        ("family: m\nbuilder: mix\nmix:\n  - {file: mix.yaml, weight: 1}\n", "includes itself"),
+        ("family: m\nbuilder: mix\nmix:\n  - {file: x.yaml, wieght: 1}\n", "mix[0].wieght"),
+        ("family: m\nbuilder: mix\nmix: []\n", "mix"),
+        ("family: m\nbuilder: mix\ncamera: {}\nmix:\n  - {file: x.yaml}\n", "camera"),
+    ],
+)
+def test_bad_mix_entries_are_user_errors(tmp_path, text, fragment):
+    message = error_of(write(tmp_path, text, "mix.yaml"))
+    assert "mix.yaml" in message and fragment in message
+
+
+def test_config_from_dict_names_its_source():
+    with pytest.raises(UserError, match=r"run/config.yaml: unknown key room.size"):
+        config_from_dict({"family": "x", "room": {"size": 3}}, "run/config.yaml")
