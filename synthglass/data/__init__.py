@@ -1,0 +1,2 @@
+"""Torch datasets over native runs and GS3D roots: one sample schema, whole-sample transforms,
+deterministic splits and weighted mixtures of sources (see `schema` for the keys)."""
