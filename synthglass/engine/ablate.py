@@ -1,0 +1,309 @@
+"""The domain-gap study (`synthglass ablate`): a matrix of training runs, every one evaluated on
+the same test split of the target domain, and the tables and plots that compare them.
+
+`<out>/` holds `study.yaml` (the resolved study config), `cells/<cell id>/` per cell and seed
+(`cell.json`: what the cell is and its resolved training configs; `train/`: its run;
+`metrics.json`: written atomically when the cell is finished; `error.txt` when it failed),
+`results.csv`, `results.md` and the plots (`plot_real_fraction.png`, `plot_synthetic_size.png`,
+`plot_knobs.png`). Renders, exports and pretraining runs live in the cache folder
+(`ablate_data`, `<cache>/pretrain/<job id>/`) and are shared between cells.
+
+A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
+(its last.pt), and retries failed cells from scratch. A cell that fails is recorded (error.txt,
+status "failed" in results.csv) and the rest still run. Each cell selects its checkpoint
+(`best.pt`) on a validation split only: pretraining on the renders' validation split, runs with
+real data on the real validation sequences; the test split is read once, by the evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import yaml
+
+from synthglass.engine import ablate_cells, ablate_data, ablate_report
+from synthglass.engine.ablate_cells import CellSpec, Planner, PretrainSpec
+from synthglass.engine.ablate_config import AblationConfig, config_to_dict
+from synthglass.errors import UserError
+
+CELL_FORMAT = "synthglass-ablation-cell/1"
+PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
+              "knobs": "plot_knobs.png"}
+
+
+def write_json_atomic(path: Path, value) -> None:
+    """JSON to a temporary file in the same folder, flushed to disk, then renamed over `path`."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(temporary, "w", encoding="utf-8") as handle:
+        json.dump(value, handle, indent=1, sort_keys=True, allow_nan=True)
+        handle.write("\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
+
+
+def _read_json(path: Path):
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+@dataclass
+class AblationSummary:
+    """What a call did: cell ids run and finished, skipped (finished before) and failed."""
+
+    finished: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    outputs: dict[str, str] = field(default_factory=dict)
+
+
+class Study:
+    """One study folder: plans the cells, runs the missing ones, writes the outputs."""
+
+    def __init__(self, config: AblationConfig, out: Path | str, origin: str, device: str = "auto",
+                 threads: int | None = None, log=print):
+        self.config, self.out, self.origin = config, Path(out), origin
+        self.device, self.threads, self.log = device, threads, log
+        self.cache = Path(config.cache) if config.cache else self.out / "cache"
+        self.failed_pretraining: dict[str, str] = {}
+        self.target = ablate_data.target_root(config, self.cache, origin)  # may render the proxy target
+        self.sets = ablate_data.SyntheticSets(config, self.cache)
+        target_identity = ({"proxy_target": ablate_data.short_hash(ablate_data.proxy_identity(config))}
+                           if config.proxy_target is not None else {"root": config.real.root})
+        self.planner = Planner(config, origin, target_identity, self.sets.identity)
+        self.tables = ablate_cells.table_cells(config)
+        self.cells = ablate_cells.expand_cells(config)
+        self.ids = {cell: self.planner.cell_id(cell) for cell in self.cells}
+        self.groups = {cell: self.planner.group_id(cell) for cell in self.cells}
+
+    # ------------------------------------------------------------------ running
+
+    def run(self) -> AblationSummary:
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "study.yaml").write_text(yaml.safe_dump(config_to_dict(self.config), sort_keys=False),
+                                             encoding="utf-8")
+        summary = AblationSummary()
+        total = len(self.cells)
+        for number, cell in enumerate(self.cells, 1):
+            cell_id = self.ids[cell]
+            folder = self.out / "cells" / cell_id
+            if (folder / "metrics.json").is_file():
+                self.log(f"[{number}/{total}] {cell_id}: finished earlier, skipped")
+                summary.skipped.append(cell_id)
+                continue
+            self.log(f"[{number}/{total}] {cell_id}: running")
+            start = time.perf_counter()
+            try:
+                self._run_cell(cell, folder)
+            except Exception as error:  # a failing cell is recorded; the others still run
+                message = str(error).strip() or type(error).__name__
+                (folder / "error.txt").write_text(f"{type(error).__name__}: {message}\n\n{traceback.format_exc()}",
+                                                  encoding="utf-8")
+                self.log(f"[{number}/{total}] {cell_id}: FAILED ({message.splitlines()[0]})")
+                summary.failed.append(cell_id)
+                continue
+            self.log(f"[{number}/{total}] {cell_id}: finished in {time.perf_counter() - start:.1f} s")
+            summary.finished.append(cell_id)
+        summary.outputs = self.write_outputs()
+        return summary
+
+    def _cell_record(self, cell: CellSpec) -> dict:
+        job = ablate_cells.pretrain_of(cell)
+        return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell], "cell": asdict(cell),
+                "target": str(self.target), "target_kind": self.config.target_label,
+                "pretrain": None if job is None else {"job_id": self.planner.pretrain_id(job),
+                                                      "train_config": self.planner.pretrain_config(job)},
+                "train_config": self.planner.cell_config(cell)}
+
+    def _run_cell(self, cell: CellSpec, folder: Path) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        fresh = (folder / "error.txt").is_file()  # a failed attempt starts over
+        if fresh:
+            shutil.rmtree(folder / "train", ignore_errors=True)
+            (folder / "error.txt").unlink()
+        write_json_atomic(folder / "cell.json", self._cell_record(cell))
+        info = {"pretrain_seconds": None, "train_seconds": None, "train_steps": None}
+        checkpoint = None
+        job = ablate_cells.pretrain_of(cell)
+        if job is not None:
+            checkpoint, pretrain_summary = self._pretrain(job)
+            info["pretrain_seconds"] = pretrain_summary.get("seconds")
+            info["train_steps"] = pretrain_summary.get("steps")
+        own = self.planner.cell_config(cell)
+        if own is not None:
+            init = checkpoint if cell.source == "pretrain_finetune" else None
+            checkpoint, train_summary = self._train(own, folder, init, f"{self.origin} (cell {self.ids[cell]})")
+            info["train_seconds"] = train_summary.get("seconds")
+            info["train_steps"] = train_summary.get("steps")
+        start = time.perf_counter()
+        from synthglass.engine import evaluate
+
+        report = evaluate.evaluate_checkpoint(checkpoint, self.target, "test", self.config.eval.batch_size,
+                                              self.config.eval.workers, self.device)
+        info["eval_seconds"] = time.perf_counter() - start
+        info["test_images"] = report["overall"]["images"]
+        write_json_atomic(folder / "metrics.json", {
+            "format": CELL_FORMAT, "cell_id": self.ids[cell], "target": self.config.target_label,
+            "checkpoint": str(checkpoint), "metrics": flat_metrics(report["overall"]), "info": info,
+            "eval": report})
+
+    def _pretrain(self, job: PretrainSpec) -> tuple[Path, dict]:
+        """best.pt of the pretraining job (run once, shared by every cell that needs it)."""
+        job_id = self.planner.pretrain_id(job)
+        if job_id in self.failed_pretraining:
+            raise UserError(f"pretraining {job_id} failed earlier in this run: {self.failed_pretraining[job_id]}")
+        folder = self.cache / "pretrain" / job_id
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            if (folder / "error.txt").is_file():
+                shutil.rmtree(folder / "train", ignore_errors=True)
+                (folder / "error.txt").unlink()
+            train = self.planner.pretrain_config(job)
+            write_json_atomic(folder / "job.json", {"job_id": job_id, "job": asdict(job), "train_config": train})
+            self.log(f"  pretraining {job_id}")
+            return self._train(train, folder, None, f"{self.origin} (pretraining {job_id})")
+        except Exception as error:
+            message = (str(error).strip() or type(error).__name__).splitlines()[0]
+            (folder / "error.txt").write_text(f"{type(error).__name__}: {message}\n\n{traceback.format_exc()}",
+                                              encoding="utf-8")
+            self.failed_pretraining[job_id] = message
+            raise UserError(f"pretraining {job_id} failed: {message}") from error
+
+    def _train(self, train: dict, folder: Path, init: Path | None, origin: str) -> tuple[Path, dict]:
+        """Train `train` (placeholder roots) into folder/train unless done.json says it finished;
+        resume an interrupted run. Returns (best.pt, the trainer's summary)."""
+        from synthglass.engine.train import train as train_run
+
+        done, run = folder / "done.json", folder / "train"
+        if done.is_file():
+            return run / "best.pt", _read_json(done)
+        resolved = ablate_cells.resolve_roots(train, self.target, self.sets.view)
+        if self.threads is not None:
+            resolved["train"]["threads"] = self.threads
+        config = ablate_cells.checked_config(resolved, origin)
+        resume = (run / "last.pt").is_file()
+        summary = train_run(config, run, init=None if resume else init, resume=resume, device=self.device,
+                            origin=origin)
+        best = run / "best.pt"
+        if not best.is_file():
+            raise UserError(f"{run}: no best.pt (no validation quantity was finite, or there is no validation "
+                            "split): the cell has no checkpoint selected on validation data")
+        summary = {key: value for key, value in summary.items() if key != "validation"}
+        write_json_atomic(done, summary)
+        return best, summary
+
+    # ------------------------------------------------------------------ outputs
+
+    def rows(self) -> list[ablate_report.CellRow]:
+        rows = []
+        for cell in self.cells:
+            folder = self.out / "cells" / self.ids[cell]
+            row = ablate_report.CellRow(
+                cell_id=self.ids[cell], group_id=self.groups[cell], source=cell.source, seed=cell.seed,
+                real_fraction=cell.real_fraction, synthetic_size=cell.synthetic_size, knob_off=cell.knob,
+                mix_ratio=cell.mix_ratio, info={"config": str(folder / "cell.json")})
+            if (folder / "metrics.json").is_file():
+                record = _read_json(folder / "metrics.json")
+                row.status, row.metrics = "finished", record["metrics"]
+                row.info.update(record.get("info", {}), checkpoint=record.get("checkpoint"))
+            elif (folder / "error.txt").is_file():
+                row.status = "failed"
+                row.error = (folder / "error.txt").read_text(encoding="utf-8").splitlines()[0]
+            rows.append(row)
+        return rows
+
+    def write_outputs(self) -> dict[str, str]:
+        """results.csv, results.md and the plots from whatever cells are finished."""
+        from synthglass.engine.evaluate import METRIC_NAMES
+
+        rows = self.rows()
+        target = self.config.target_label
+        ablate_report.write_csv(self.out / "results.csv", rows, list(METRIC_NAMES), target)
+        groups = ablate_report.group_rows(rows)
+
+        def group_of(cells: list[CellSpec]) -> ablate_report.Group:
+            return groups[self.groups[cells[0]]]
+
+        title = "Domain-gap study" + (f" on the {target}" if self.config.is_proxy else " on real data")
+        study = ablate_report.Study(title=title, target=target, is_proxy=self.config.is_proxy)
+        study.sources = [group_of(cells) for cells in self.tables["sources"]]
+        study.scale = [group_of(cells) for cells in self.tables["scale"]]
+        baselines = {}
+        for cells in self.tables["knobs"]:
+            group = group_of(cells)
+            if group.knob_off is None:
+                baselines[group.source] = group
+            study.knobs.append((group.source, group, baselines.get(group.source)))
+        metrics = list(self.config.report.plot_metrics)
+        plot_title = title
+        outputs = {"csv": str(self.out / "results.csv"), "md": str(self.out / "results.md")}
+        plots = {}
+        drawn = {
+            "real_fraction": lambda path: ablate_report.plot_real_fraction(path, study.sources, metrics, plot_title),
+            "synthetic_size": lambda path: ablate_report.plot_synthetic_size(path, study.scale, metrics, plot_title),
+            "knobs": lambda path: ablate_report.plot_knobs(
+                path, [(s, g, b) for s, g, b in study.knobs if g.knob_off is not None and b is not None],
+                metrics, plot_title),
+        }
+        for name, draw in drawn.items():
+            path = self.out / PLOT_FILES[name]
+            if draw(path):
+                plots[name] = PLOT_FILES[name]
+                outputs[name] = str(path)
+        failed = [row for row in rows if row.status == "failed"]
+        pending = [row for row in rows if row.status == "pending"]
+        if failed:
+            study.notes += ["## Failed cells", "", *[f"- `{row.cell_id}`: {row.error}" for row in failed],
+                            "", "Rerun the same command to retry them (see each cell's error.txt).", ""]
+        if pending:
+            study.notes += [f"{len(pending)} cell(s) have not run yet.", ""]
+        seconds = sum(row.info.get(key) or 0.0 for row in rows for key in ("train_seconds", "eval_seconds"))
+        study.notes += [f"Cells: {len(rows) - len(failed) - len(pending)} finished, {len(failed)} failed, "
+                        f"{len(pending)} pending. Measured time: training and evaluation of the cells "
+                        f"{_duration(seconds)}, pretraining runs (each counted once) "
+                        f"{_duration(self._pretrain_seconds())}; renders not included."]
+        md = ablate_report.render_markdown(study, list(self.config.report.table_metrics), metrics, plots)
+        ablate_report.write_markdown(self.out / "results.md", md)
+        return outputs
+
+    def _pretrain_seconds(self) -> float:
+        """Training time of this study's finished pretraining jobs, each counted once."""
+        jobs = {self.planner.pretrain_id(job) for job in map(ablate_cells.pretrain_of, self.cells) if job}
+        total = 0.0
+        for job_id in jobs:
+            done = self.cache / "pretrain" / job_id / "done.json"
+            if done.is_file():
+                total += float(_read_json(done).get("seconds") or 0.0)
+        return total
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60:.1f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
+
+
+def flat_metrics(overall: dict) -> dict[str, float]:
+    """The eval report's overall metrics as flat names (engine.evaluate.METRIC_NAMES); nan where
+    the report holds null or no depth section."""
+    from synthglass.engine.evaluate import DEPTH_NAMES, SEGMENTATION_NAMES
+
+    flat = {}
+    for section, names in (("segmentation", SEGMENTATION_NAMES), ("depth", DEPTH_NAMES)):
+        values = overall.get(section) or {}
+        for key, name in names.items():
+            value = values.get(key)
+            flat[name] = math.nan if value is None else float(value)
+    return flat
+
+
+def run_ablation(config: AblationConfig, out: Path | str, origin: str = "<config>", device: str = "auto",
+                 threads: int | None = None, log=print) -> AblationSummary:
+    """Run every missing cell of the study into `out` and write results.csv, results.md, plots."""
+    return Study(config, out, origin, device, threads, log).run()

@@ -1,0 +1,250 @@
+"""The cells of a domain-gap study: which runs the matrix asks for, their training configs, and
+stable ids (a readable name plus a short hash of everything that decides the cell's result).
+
+A cell is one (source, real fraction, synthetic size, knob switched off, mix ratio, seed). The
+source and real-budget rows, the synthetic scale rows and the leave-one-out knob rows share cells
+where they coincide (the id is a hash of the resolved config, so equal cells are one cell).
+Pretraining runs are jobs of their own, keyed the same way and shared by every cell that
+fine-tunes from (or, for synthetic_only, is) the same pretraining.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from synthglass.engine import config as train_config
+from synthglass.engine.ablate_config import AblationConfig, knob_list
+from synthglass.engine.ablate_data import renders_for_training, short_hash
+
+REAL_NAME = "real"
+SYNTHETIC_NAME = "synthetic"
+# Training fields that change how a run runs, not what it computes: left out of cell ids, so that
+# e.g. more CPU threads or another cache folder on a rerun still finds the finished cells.
+RUN_ONLY_KEYS = (("description",), ("train", "threads"), ("train", "progress"), ("train", "log_every"),
+                 ("train", "checkpoint_every"), ("data", "num_workers"), ("data", "cache_dir"))
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """One cell of the matrix (real_fraction None: no real training data; synthetic_size None:
+    no renders; knob None: every randomisation on; mix_ratio only for `mixed`)."""
+
+    source: str
+    seed: int
+    real_fraction: float | None = None
+    synthetic_size: int | None = None
+    knob: str | None = None
+    mix_ratio: float | None = None
+
+    @property
+    def uses_pretraining(self) -> bool:
+        return self.source in ("synthetic_only", "pretrain_finetune")
+
+    @property
+    def uses_real(self) -> bool:
+        return self.source != "synthetic_only"
+
+    def label(self) -> str:
+        """Readable name: `pretrain_finetune-n2000-f0.25-s0`, `synthetic_only-n2000-no_camera-s0`."""
+        parts = [self.source]
+        if self.synthetic_size is not None:
+            parts.append(f"n{self.synthetic_size}")
+        if self.knob is not None:
+            parts.append(f"no_{self.knob}")
+        if self.mix_ratio is not None:
+            parts.append(f"r{self.mix_ratio:g}")
+        if self.real_fraction is not None:
+            parts.append(f"f{self.real_fraction:g}")
+        parts.append(f"s{self.seed}")
+        return "-".join(parts)
+
+    def without_seed(self) -> dict:
+        fields = asdict(self)
+        del fields["seed"]
+        return fields
+
+
+@dataclass(frozen=True)
+class PretrainSpec:
+    """A synthetic pretraining run: the synthetic set (size, knob off) and the seed."""
+
+    synthetic_size: int
+    knob: str | None
+    seed: int
+
+    def label(self) -> str:
+        return f"pretrain-n{self.synthetic_size}" + (f"-no_{self.knob}" if self.knob else "") + f"-s{self.seed}"
+
+
+def table_cells(config: AblationConfig) -> dict[str, list[list[CellSpec]]]:
+    """The rows of each table ("sources", "scale", "knobs"), each row its cells, one per seed."""
+    matrix, size = config.matrix, config.synthetic_size
+
+    def row(source: str, fraction: float | None, synthetic_size: int | None, knob: str | None = None) -> list[CellSpec]:
+        return [CellSpec(source=source, seed=seed,
+                         real_fraction=None if source == "synthetic_only" else fraction,
+                         synthetic_size=None if source == "real_only" else synthetic_size,
+                         knob=None if source == "real_only" else knob,
+                         mix_ratio=matrix.mix_ratio if source == "mixed" else None)
+                for seed in matrix.seeds]
+
+    tables: dict[str, list[list[CellSpec]]] = {"sources": [], "scale": [], "knobs": []}
+    for source in matrix.sources:
+        if source == "synthetic_only":
+            tables["sources"].append(row(source, None, size))
+        else:
+            tables["sources"] += [row(source, fraction, size) for fraction in matrix.real_fractions]
+    for source in matrix.scale_sources:
+        tables["scale"] += [row(source, config.scale_fraction, n) for n in matrix.synthetic_sizes]
+    knobs = knob_list(config)
+    if knobs:
+        for source in matrix.knob_sources:
+            tables["knobs"].append(row(source, config.knob_fraction, size))  # the baseline: every knob on
+            tables["knobs"] += [row(source, config.knob_fraction, size, knob) for knob in knobs]
+    return tables
+
+
+def expand_cells(config: AblationConfig) -> list[CellSpec]:
+    """Every cell of the matrix, each once, in table order (sources and budget, scale, knobs)."""
+    unique: dict[CellSpec, None] = {}
+    for rows in table_cells(config).values():
+        for cells in rows:
+            for cell in cells:
+                unique.setdefault(cell)
+    return list(unique)
+
+
+def pretrain_of(cell: CellSpec) -> PretrainSpec | None:
+    if not cell.uses_pretraining:
+        return None
+    return PretrainSpec(cell.synthetic_size, cell.knob, cell.seed)
+
+
+# ----------------------------------------------------------------------------- training configs
+
+
+class Planner:
+    """Training configs of cells and pretraining jobs, with their data folders filled in by the
+    callables `synthetic_root(knob, n)` and the target root."""
+
+    def __init__(self, config: AblationConfig, origin: str, target_identity: dict, synthetic_identity):
+        self.config, self.origin = config, origin
+        self.target_identity = target_identity
+        self.synthetic_identity = synthetic_identity  # knob -> identity dict of the render pool
+        stage = list(config.set)
+        self.pretrain_base = train_config.config_to_dict(
+            train_config.load_config(config.base_train, stage + list(config.pretrain.set)))
+        self.finetune_base = train_config.config_to_dict(
+            train_config.load_config(config.base_train, stage + list(config.finetune.set)))
+
+    # -- synthetic sets
+
+    def synthetic_runs(self, size: int, base: dict) -> int:
+        """Run length n of the synthetic view that holds `size` training images under `base`'s
+        validation fraction."""
+        return renders_for_training(size, float(base["data"]["val_fraction"]))
+
+    def _synthetic_source(self, knob: str | None, n: int, weight: float) -> dict:
+        return {"kind": "native", "root": f"<synthetic {knob or 'all-knobs'} first{n}>", "weight": weight,
+                "name": SYNTHETIC_NAME, "make": None, "depth_from_planes": None}
+
+    def _real_source(self, weight: float) -> dict:
+        return {"kind": "gs3d", "root": "<target>", "weight": weight, "name": REAL_NAME, "make": None,
+                "depth_from_planes": None}
+
+    # -- configs (data roots are placeholders until `resolve_roots`)
+
+    def pretrain_config(self, job: PretrainSpec) -> dict:
+        data = copy.deepcopy(self.pretrain_base)
+        n = self.synthetic_runs(job.synthetic_size, data)
+        data["data"]["sources"] = [self._synthetic_source(job.knob, n, 1.0)]
+        data["data"]["native_test_fraction"] = 0.0  # cells are tested on the target, never on renders
+        data["data"]["max_samples"] = None
+        data["train"]["seed"] = job.seed
+        return data
+
+    def cell_config(self, cell: CellSpec) -> dict | None:
+        """The cell's own training run (None for synthetic_only: its pretraining is the run)."""
+        if cell.source == "synthetic_only":
+            return None
+        data = copy.deepcopy(self.finetune_base)
+        sources = [self._real_source(1.0)]
+        if cell.source == "mixed":
+            n = self.synthetic_runs(cell.synthetic_size, data)
+            sources = [self._synthetic_source(cell.knob, n, cell.mix_ratio), self._real_source(1.0 - cell.mix_ratio)]
+            data["data"]["native_test_fraction"] = 0.0
+            # Select and schedule on the target's validation split, not on the renders'.
+            for section, key in (("train", "select_metric"), ("scheduler", "monitor")):
+                name = data[section][key]
+                if name.startswith("val/") and name.count("/") == 1:
+                    data[section][key] = f"val/{REAL_NAME}/{name[4:]}"
+        data["data"]["sources"] = sources
+        data["data"]["real_fraction"] = cell.real_fraction
+        data["data"]["max_samples"] = None
+        data["train"]["seed"] = cell.seed
+        return data
+
+    def identity(self, train: dict | None) -> dict | None:
+        """A training config with its data roots replaced by what the data is (render identity or
+        target identity), so ids do not depend on where the cache folder lies."""
+        if train is None:
+            return None
+        plain = copy.deepcopy(train)
+        for path in RUN_ONLY_KEYS:
+            node = plain
+            for key in path[:-1]:
+                node = node.get(key, {})
+            node.pop(path[-1], None)
+        for source in plain["data"]["sources"]:
+            root = source["root"]
+            if root == "<target>":
+                source["root"] = {"target": self.target_identity}
+            else:
+                knob_text, first = root[len("<synthetic "):-1].split(" ")
+                knob = None if knob_text == "all-knobs" else knob_text
+                source["root"] = {"synthetic": short_hash(self.synthetic_identity(knob)), "runs": first}
+        return plain
+
+    def pretrain_id(self, job: PretrainSpec) -> str:
+        return f"{job.label()}-{short_hash(self.identity(self.pretrain_config(job)))}"
+
+    def cell_identity(self, cell: CellSpec, with_seed: bool = True) -> dict:
+        job = pretrain_of(cell)
+        own = self.identity(self.cell_config(cell))
+        pretrain = self.identity(self.pretrain_config(job)) if job is not None else None
+        if not with_seed:
+            for part in (own, pretrain):
+                if part is not None:
+                    part["train"]["seed"] = None
+        fields = asdict(cell) if with_seed else cell.without_seed()
+        return {"cell": fields, "train": own, "pretrain": pretrain, "target": self.target_identity,
+                "eval": {"split": "test", "checkpoint": "best.pt"}}
+
+    def cell_id(self, cell: CellSpec) -> str:
+        return f"{cell.label()}-{short_hash(self.cell_identity(cell))}"
+
+    def group_id(self, cell: CellSpec) -> str:
+        """The cell without its seed: the rows that results.md averages over seeds."""
+        label = cell.label().rsplit("-s", 1)[0]
+        return f"{label}-{short_hash(self.cell_identity(cell, with_seed=False))}"
+
+
+def resolve_roots(train: dict, target: Path, synthetic_root) -> dict:
+    """A copy of `train` with placeholder roots replaced by folders (`synthetic_root(knob, n)`)."""
+    resolved = copy.deepcopy(train)
+    for source in resolved["data"]["sources"]:
+        root = source["root"]
+        if root == "<target>":
+            source["root"] = str(target)
+        elif root.startswith("<synthetic "):
+            knob_text, first = root[len("<synthetic "):-1].split(" ")
+            knob = None if knob_text == "all-knobs" else knob_text
+            source["root"] = str(synthetic_root(knob, int(first[len("first"):])))
+    return resolved
+
+
+def checked_config(train: dict, origin: str) -> train_config.TrainConfig:
+    """The TrainConfig of a resolved training dict (errors name the study file)."""
+    return train_config.config_from_dict(train, origin)

@@ -1,0 +1,318 @@
+"""The typed configuration of a domain-gap study (`train/domain_gap*.yaml`, `synthglass ablate`).
+
+A study trains MonoGlass3D in several ways and evaluates every run ("cell") on the same test
+split of the target domain: the real dataset (GS3D layout), or, for tests and CPU demos, a
+stand-in *proxy target domain* rendered from a deliberately different scene family and exported
+to GS3D, labelled as a proxy in every output. Unknown keys are errors naming the file and the
+key; `--set dotted.key=value` overrides any field (YAML values), as for training configs.
+
+Relative paths are relative to the working directory (as in `train/*.yaml`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from synthglass.engine import typed
+from synthglass.errors import UserError
+
+SOURCES = ("real_only", "synthetic_only", "pretrain_finetune", "mixed")
+"""Ways to train a cell: on the real training split only; on renders only (zero-shot on the
+target); pretraining on renders then fine-tuning on real data; renders and real data mixed in
+every epoch at `matrix.mix_ratio`."""
+Source = Literal["real_only", "synthetic_only", "pretrain_finetune", "mixed"]
+SyntheticSource = Literal["synthetic_only", "pretrain_finetune", "mixed"]
+
+PROXY_LABEL = "proxy target domain, not real data"
+"""What every output says about a study whose target domain is the rendered stand-in."""
+
+
+@dataclass
+class RenderSection:
+    """How a render set is made (`synthglass.generate.RenderSettings` plus job options)."""
+
+    width: int = 630
+    """Image width in pixels (the paper trains at 630)."""
+    height: int = 504
+    """Image height in pixels (the paper trains at 504)."""
+    spp: int = 64
+    """Samples per pixel of the path tracer."""
+    max_depth: int = 12
+    """Longest light path."""
+    workers: int = 1
+    """Render processes on this machine."""
+    variant: str | None = None
+    """Mitsuba variant (None: automatic, see `synthglass render --variant`)."""
+
+    def __post_init__(self):
+        if self.width < 16 or self.height < 16 or self.spp < 1 or self.max_depth < 2 or self.workers < 1:
+            raise ValueError("need width, height >= 16, spp >= 1, max_depth >= 2, workers >= 1")
+
+    def identity(self) -> dict:
+        """The settings that decide the pixels (not how many processes made them)."""
+        return {"width": self.width, "height": self.height, "spp": self.spp, "max_depth": self.max_depth}
+
+
+@dataclass
+class RealSection:
+    """The target domain: a GS3D root with train/ and test/."""
+
+    root: str | None = None
+    """Folder of the real dataset (GS3D layout, docs/CONVENTIONS.md). For a proxy target it may
+    be null: the proxy is then built in `<out>/cache/proxy_target/`."""
+    proxy: bool = False
+    """The folder holds (or will hold) the rendered proxy target domain, not real data; implied
+    by a `proxy_target` section. Outputs then say "proxy target domain, not real data"."""
+
+
+@dataclass
+class ProxyTargetSection:
+    """How the stand-in target domain is made when its folder is missing: a scene family (with
+    changes that set it apart from the synthetic family), rendered and exported to GS3D."""
+
+    family: str = "default"
+    """Scene family file, or a name in scenes/."""
+    changes: dict[str, Any] = field(default_factory=dict)
+    """Nested keys merged into the family (e.g. `{lighting: {mode: night}}`): what makes the proxy
+    domain differ from the renders the models are trained on. Validated as a family file."""
+    n: int = 64
+    """Frames rendered (split into train/ and test/ by the export)."""
+    seed: int = 1000
+    """Run seed of the proxy render (keep it apart from the synthetic family's)."""
+    test_fraction: float = 0.25
+    """Share of frames in test/ (the split every cell is evaluated on)."""
+    frames_per_sequence: int = 4
+    """Consecutive frames grouped into one GS3D sequence, so that validation and
+    `real_fraction` work on sequences as with the real dataset."""
+    render: RenderSection = field(default_factory=RenderSection)
+
+    def __post_init__(self):
+        if self.n < 2 or self.frames_per_sequence < 1 or not 0.0 < self.test_fraction < 1.0:
+            raise ValueError("need n >= 2, frames_per_sequence >= 1, 0 < test_fraction < 1")
+
+
+@dataclass
+class SyntheticSection:
+    """The renders that pretrain (or are mixed into) the models."""
+
+    family: str = "default"
+    """Scene family file, or a name in scenes/."""
+    seed: int = 0
+    """Run seed of the renders (every size is a prefix of the same run)."""
+    size: int | None = None
+    """Training images of the synthetic set used by the source, real-budget and knob rows
+    (default: the largest of `matrix.synthetic_sizes`)."""
+    render: RenderSection = field(default_factory=RenderSection)
+
+    def __post_init__(self):
+        if self.size is not None and self.size < 1:
+            raise ValueError(f"size = {self.size}: must be >= 1 or null")
+
+
+@dataclass
+class StageSection:
+    """Overrides of the training config for one stage (`--set` syntax: `key=value`)."""
+
+    set: list[str] = field(default_factory=list)
+
+
+@dataclass
+class MatrixSection:
+    """Which cells the study runs (rows of its tables)."""
+
+    sources: list[Source] = field(default_factory=lambda: list(SOURCES))
+    """Source rows (each at every real fraction, synthetic_only once)."""
+    real_fractions: list[float] = field(default_factory=lambda: [0.1, 0.25, 0.5, 1.0])
+    """Shares of the real training split (nested subsets of whole sequences, data.real_fraction)."""
+    synthetic_sizes: list[int] = field(default_factory=list)
+    """Training images of the synthetic scale rows (empty: no scale study)."""
+    scale_sources: list[SyntheticSource] = field(default_factory=lambda: ["synthetic_only", "pretrain_finetune"])
+    """Sources of the scale rows."""
+    scale_real_fraction: float | None = None
+    """Real fraction of the scale rows that use real data (default: the smallest real fraction)."""
+    knobs: list[str] = field(default_factory=list)
+    """Scene-family knobs (synthglass.config.KNOBS) switched off one at a time, or ["all"]."""
+    knob_sources: list[SyntheticSource] = field(default_factory=lambda: ["synthetic_only"])
+    """Sources of the leave-one-out rows (synthetic_only measures what each knob buys zero-shot)."""
+    knob_real_fraction: float | None = None
+    """Real fraction of the knob rows that use real data (default: the smallest real fraction)."""
+    seeds: list[int] = field(default_factory=lambda: [0])
+    """Training seeds: every cell runs once per seed; tables show mean ± standard deviation."""
+    mix_ratio: float = 0.5
+    """Share of synthetic samples drawn into each epoch (and so, on average, each batch) of a
+    `mixed` cell; the rest are real."""
+
+    def __post_init__(self):
+        for name in ("sources", "seeds", "scale_sources", "knob_sources", "real_fractions", "synthetic_sizes",
+                     "knobs"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name} = {values}: has repeated entries")
+        if not self.sources:
+            raise ValueError("sources is empty: name at least one of " + ", ".join(SOURCES))
+        if not self.seeds:
+            raise ValueError("seeds is empty: name at least one training seed")
+        fractions = list(self.real_fractions) + [f for f in (self.scale_real_fraction, self.knob_real_fraction)
+                                                 if f is not None]
+        if any(not 0.0 < f <= 1.0 for f in fractions):
+            raise ValueError(f"real fractions must be in (0, 1], got {fractions}")
+        if any(size < 1 for size in self.synthetic_sizes):
+            raise ValueError(f"synthetic_sizes = {self.synthetic_sizes}: sizes must be >= 1")
+        if not 0.0 < self.mix_ratio < 1.0:
+            raise ValueError(f"mix_ratio = {self.mix_ratio}: allowed (0, 1)")
+
+    @property
+    def smallest_fraction(self) -> float:
+        return min(self.real_fractions) if self.real_fractions else 1.0
+
+
+@dataclass
+class EvalSection:
+    """The test pass of every cell (`synthglass eval` on the target's test split)."""
+
+    batch_size: int = 4
+    """Images per forward pass."""
+    workers: int = 0
+    """DataLoader processes."""
+
+    def __post_init__(self):
+        if self.batch_size < 1 or self.workers < 0:
+            raise ValueError("batch_size must be >= 1 and workers >= 0")
+
+
+@dataclass
+class ReportSection:
+    """What results.md and the plots show."""
+
+    table_metrics: list[str] = field(default_factory=lambda: [
+        "iou", "f1", "seg_mae", "ber", "abs_rel", "depth_mae", "rmse", "delta1", "delta2", "delta3"])
+    """Metric columns of results.md (flat names of `synthglass.engine.evaluate.METRIC_NAMES`)."""
+    plot_metrics: list[str] = field(default_factory=lambda: ["iou", "delta1", "abs_rel"])
+    """Metrics drawn in the plots, one panel each."""
+
+
+@dataclass
+class AblationConfig:
+    """A whole domain-gap study."""
+
+    description: str = ""
+    """Free text: what the study is for."""
+    real: RealSection = field(default_factory=RealSection)
+    proxy_target: ProxyTargetSection | None = None
+    """How to make the proxy target domain (needed when the proxy's folder does not exist yet)."""
+    synthetic: SyntheticSection = field(default_factory=SyntheticSection)
+    base_train: str = "train/finetune_real.yaml"
+    """Training config every run starts from (model, optimiser, schedule, image size)."""
+    set: list[str] = field(default_factory=list)
+    """Overrides of base_train for every run (`key=value`, as `synthglass train --set`)."""
+    pretrain: StageSection = field(default_factory=StageSection)
+    """Extra overrides of the synthetic pretraining (the synthetic_only cells' runs)."""
+    finetune: StageSection = field(default_factory=StageSection)
+    """Extra overrides of the runs on real data (real_only, pretrain_finetune, mixed)."""
+    matrix: MatrixSection = field(default_factory=MatrixSection)
+    eval: EvalSection = field(default_factory=EvalSection)
+    report: ReportSection = field(default_factory=ReportSection)
+    cache: str | None = None
+    """Folder of renders, exports and pretraining runs shared between cells (and between studies
+    that name the same folder); default `<out>/cache`."""
+
+    @property
+    def is_proxy(self) -> bool:
+        return self.real.proxy or self.proxy_target is not None
+
+    @property
+    def target_label(self) -> str:
+        return PROXY_LABEL if self.is_proxy else "real data"
+
+    @property
+    def synthetic_size(self) -> int | None:
+        """Training images of the synthetic set of the source, budget and knob rows."""
+        if self.synthetic.size is not None:
+            return self.synthetic.size
+        return max(self.matrix.synthetic_sizes) if self.matrix.synthetic_sizes else None
+
+    @property
+    def scale_fraction(self) -> float:
+        return self.matrix.scale_real_fraction or self.matrix.smallest_fraction
+
+    @property
+    def knob_fraction(self) -> float:
+        return self.matrix.knob_real_fraction or self.matrix.smallest_fraction
+
+
+def _check(config: AblationConfig, origin: str) -> None:
+    """Checks across sections; UserError naming the file and the key."""
+    from synthglass.engine import evaluate
+
+    needs_synthetic = (any(s != "real_only" for s in config.matrix.sources) or config.matrix.knobs
+                       or config.matrix.synthetic_sizes)
+    if needs_synthetic and config.synthetic_size is None:
+        raise UserError(f"{origin}: synthetic.size is null and matrix.synthetic_sizes is empty: give the "
+                        "number of synthetic training images")
+    if config.real.root is None and not config.is_proxy:
+        raise UserError(f"{origin}: real.root is null: name the real dataset's folder (GS3D layout)")
+    known = set(evaluate.METRIC_NAMES)
+    for key in ("table_metrics", "plot_metrics"):
+        for name in getattr(config.report, key):
+            if name not in known:
+                raise UserError(f"{origin}: report.{key}: unknown metric {name!r}; known: {sorted(known)}")
+    if config.matrix.knobs:
+        knobs = available_knobs(origin)
+        unknown = [k for k in config.matrix.knobs if k != "all" and k not in knobs]
+        if unknown or ("all" in config.matrix.knobs and len(config.matrix.knobs) > 1):
+            raise UserError(f"{origin}: matrix.knobs = {config.matrix.knobs}: allowed ['all'] or a list of "
+                            f"{knobs}")
+
+
+def available_knobs(origin: str = "<config>") -> list[str]:
+    """Names of the scene-family knobs (`synthglass.config.KNOBS`)."""
+    from synthglass import config as family_config
+
+    knobs = getattr(family_config, "KNOBS", None)
+    if knobs is None or not hasattr(family_config, "with_knob_off"):
+        raise UserError(f"{origin}: matrix.knobs needs synthglass.config.KNOBS and with_knob_off, which this "
+                        "installation lacks")
+    return [str(name) for name in knobs]
+
+
+def knob_list(config: AblationConfig) -> list[str]:
+    """The knobs of the leave-one-out rows, `all` expanded."""
+    if config.matrix.knobs == ["all"]:
+        return available_knobs()
+    return list(config.matrix.knobs)
+
+
+def config_from_dict(data, origin: str = "<dict>") -> AblationConfig:
+    """A checked AblationConfig from a mapping; UserError naming `origin`."""
+    try:
+        config = typed.parse_dataclass(AblationConfig, data)
+    except typed.ConfigError as error:
+        raise UserError(f"{origin}: {error.message}") from None
+    _check(config, origin)
+    return config
+
+
+def load_config(path: Path | str, overrides: list[str] = ()) -> AblationConfig:
+    """Read a study config (yaml.safe_load) and apply `--set` overrides in order. UserError."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"config file not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as error:
+        raise UserError(f"{path}: not valid YAML ({str(error).splitlines()[0]})") from None
+    data = {} if data is None else data
+    config_from_dict(data, str(path))  # the file alone must be valid: errors name the file
+    for text in overrides:
+        keys, value = typed.parse_override(text)
+        typed.apply_override(data, AblationConfig, keys, value, f"--set {text}")
+        config_from_dict(data, f"--set {text}")
+    return config_from_dict(data, str(path))
+
+
+def config_to_dict(config: AblationConfig) -> dict:
+    return typed.to_plain(config)

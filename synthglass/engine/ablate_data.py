@@ -1,0 +1,255 @@
+"""Renders and exports of a domain-gap study, cached in its cache folder and shared by cells.
+
+- `cache/families/`: the family files rendered (knob-off families derived with
+  `synthglass.config.with_knob_off`, the proxy family with its `changes` merged in);
+- `cache/synthetic/<family>-<hash>/pool/`: one render run per family; it grows when a larger
+  set is asked for (sample i depends only on (seed, i), so a run of n samples is the first n of
+  any longer run);
+- `cache/synthetic/<family>-<hash>/first<n>/`: the first n samples of the pool, hard-linked (a
+  run folder identical to `synthglass render --n n`), the training set of every cell that needs
+  that many synthetic training images;
+- `cache/proxy_target-<hash>/`: the proxy target's render, and its GS3D root `gs3d/` (unless
+  `real.root` names where it goes), with consecutive frames grouped into sequences.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+
+import yaml
+
+from synthglass.engine.ablate_config import PROXY_LABEL, AblationConfig, RenderSection
+from synthglass.errors import UserError
+from synthglass.formats import gs3d, native
+from synthglass.formats.splits import index_split
+
+PROXY_RECORD = "synthglass_proxy.json"
+PROXY_FORMAT = "synthglass-proxy-target/1"
+
+
+class RenderFailed(UserError):
+    """A render or export the study needs did not complete."""
+
+
+def short_hash(value) -> str:
+    """8 hex digits of SHA-256 of canonical JSON of `value`."""
+    text = json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:8]
+
+
+def _merge(base: dict, changes: dict) -> dict:
+    merged = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict) and not _is_choice(merged[key]):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def _is_choice(value: dict) -> bool:
+    """A categorical {option: weight} map (replaced whole, not merged key by key)."""
+    return bool(value) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value.values())
+
+
+def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None) -> dict:
+    """The resolved family (`config_to_dict`) of a family file or name, with `changes` merged in
+    and `knob` switched off; validated by `synthglass.config.config_from_dict`."""
+    from synthglass import config as family_config
+    from synthglass.generate import resolve_scene_file
+
+    path = resolve_scene_file(name_or_path)
+    family = family_config.load_family(path)
+    if changes:
+        merged = _merge(family_config.config_to_dict(family), changes)
+        family = family_config.config_from_dict(merged, f"{path} with the changes of proxy_target.changes")
+    if knob is not None:
+        family = family_config.with_knob_off(family, knob)
+    return family_config.config_to_dict(family)
+
+
+def write_family(folder: Path, stem: str, data: dict) -> Path:
+    """`folder/<stem>-<hash>.yaml` holding `data` (written once; the hash names its content)."""
+    path = folder / f"{stem}-{short_hash(data)}.yaml"
+    if not path.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        temporary.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        os.replace(temporary, path)
+    return path
+
+
+def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSection) -> None:
+    """Render samples 0..n-1 of a family into `out` (missing ones only). RenderFailed."""
+    from synthglass.generate import RenderJob, RenderSettings, run_job
+
+    if out.is_dir() and set(range(n)) <= set(native.list_samples(out)):
+        return
+    settings = RenderSettings(width=render.width, height=render.height, spp=render.spp, max_depth=render.max_depth)
+    job = RenderJob(scene_file=family_file, out=out, n=n, seed=seed, settings=settings, variant=render.variant,
+                    workers=render.workers, progress=False)
+    if run_job(job) != 0:
+        raise RenderFailed(f"rendering {n} samples of {family_file} into {out} left failures (see its "
+                           "failures-*.jsonl); rerun the study to retry them")
+
+
+@functools.lru_cache(maxsize=256)
+def renders_for_training(size: int, val_fraction: float) -> int:
+    """The smallest run length n whose native split (no test share, `val_fraction` validation)
+    has `size` training samples and, when val_fraction > 0, at least one validation sample."""
+    train = val = 0
+    n = 0
+    while train < size or (val_fraction > 0 and val == 0):
+        split = index_split(n, 0.0, val_fraction)
+        train += split == "train"
+        val += split == "val"
+        n += 1
+        if n > 100 * size + 1000:
+            raise UserError(f"val_fraction {val_fraction} leaves too few training samples for {size}")
+    return n
+
+
+class SyntheticSets:
+    """Render pools and their first-n views, one pool per (family, knob)."""
+
+    def __init__(self, config: AblationConfig, cache: Path):
+        self.config, self.cache = config, cache
+        self._families: dict[str | None, tuple[str, dict]] = {}
+
+    def family(self, knob: str | None) -> tuple[str, dict]:
+        """(folder stem, resolved family data) of the synthetic family with `knob` off."""
+        if knob not in self._families:
+            data = family_data(self.config.synthetic.family, knob=knob)
+            stem = str(data.get("family", "family")) + (f"-no-{knob}" if knob else "")
+            self._families[knob] = (stem, data)
+        return self._families[knob]
+
+    def identity(self, knob: str | None) -> dict:
+        """What decides the pixels and labels of the pool: the family, seed and render settings."""
+        _, data = self.family(knob)
+        return {"family": data, "seed": self.config.synthetic.seed, "render": self.config.synthetic.render.identity()}
+
+    def pool_folder(self, knob: str | None) -> Path:
+        stem, _ = self.family(knob)
+        return self.cache / "synthetic" / f"{stem}-{short_hash(self.identity(knob))}"
+
+    def view(self, knob: str | None, n: int) -> Path:
+        """The run folder of the first n samples of the pool (rendered and linked when missing)."""
+        folder = self.pool_folder(knob)
+        view = folder / f"first{n}"
+        if (view / ".complete").is_file():
+            return view
+        stem, data = self.family(knob)
+        family_file = write_family(self.cache / "families", stem, data)
+        pool = folder / "pool"
+        render_run(family_file, pool, n, self.config.synthetic.seed, self.config.synthetic.render)
+        missing = sorted(set(range(n)) - set(native.list_samples(pool)))
+        if missing:
+            raise RenderFailed(f"{pool}: samples {missing[:5]} of the first {n} are missing")
+        link_view(pool, view, n)
+        return view
+
+
+def _link_or_copy(source: str, target: str) -> None:
+    try:
+        os.link(source, target)
+    except OSError:  # a file system without hard links
+        shutil.copy2(source, target)
+
+
+def link_view(pool: Path, view: Path, n: int) -> None:
+    """`view`: config.yaml and sample folders 0..n-1 of `pool`, hard-linked, then `.complete`."""
+    temporary = view.with_name(f".{view.name}.{os.getpid()}.tmp")
+    shutil.rmtree(temporary, ignore_errors=True)
+    temporary.mkdir(parents=True)
+    _link_or_copy(str(pool / "config.yaml"), str(temporary / "config.yaml"))
+    for index in range(n):
+        name = native.sample_folder(pool, index).name
+        shutil.copytree(pool / name, temporary / name, copy_function=_link_or_copy)
+    (temporary / ".complete").write_text(f"first {n} samples of {pool}\n", encoding="utf-8")
+    shutil.rmtree(view, ignore_errors=True)
+    os.replace(temporary, view)
+
+
+# ----------------------------------------------------------------------------- the target domain
+
+
+def proxy_identity(config: AblationConfig) -> dict:
+    proxy = config.proxy_target
+    return {"family": family_data(proxy.family, proxy.changes), "n": proxy.n, "seed": proxy.seed,
+            "test_fraction": proxy.test_fraction, "frames_per_sequence": proxy.frames_per_sequence,
+            "render": proxy.render.identity()}
+
+
+def target_root(config: AblationConfig, cache: Path, origin: str) -> Path:
+    """The GS3D root every cell is evaluated on, built first when it is a missing proxy target.
+
+    UserError naming `real.root` and the config file when the real dataset is not there."""
+    if config.real.root is not None:
+        root = Path(config.real.root)
+    elif config.proxy_target is not None:
+        root = cache / f"proxy_target-{short_hash(proxy_identity(config))}" / "gs3d"
+    else:
+        raise UserError(f"{origin}: real.root is null and there is no proxy_target section to build one")
+    record = root / PROXY_RECORD
+    if config.is_proxy and config.proxy_target is not None:
+        identity = proxy_identity(config)
+        if record.is_file():
+            saved = json.loads(record.read_text(encoding="utf-8"))
+            if saved.get("identity_sha") != short_hash(identity):
+                raise UserError(f"{origin}: real.root = {str(root)!r} holds a proxy target built from another "
+                                "proxy_target section: delete it or point real.root elsewhere")
+            return root
+        if root.exists() and any(root.iterdir()):
+            raise UserError(f"{origin}: real.root = {str(root)!r} is not empty and is no proxy target of this "
+                            "config: point real.root elsewhere")
+        build_proxy_target(config, cache, root, identity)
+        return root
+    if not (root / "train").is_dir() or not (root / "test").is_dir():
+        what = "the proxy target domain" if config.is_proxy else "the real dataset (GS3D layout, docs/CONVENTIONS.md)"
+        state = "does not exist" if not root.exists() else "has no train/ and test/ folders"
+        raise UserError(f"{origin}: real.root = {str(root)!r} {state}: put {what} there, or edit real.root "
+                        "in this file")
+    return root
+
+
+def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity: dict) -> None:
+    """Render the proxy family, export it to GS3D, group frames into sequences, write the record."""
+    from synthglass.formats.export_gs3d import export_run
+
+    proxy = config.proxy_target
+    folder = cache / f"proxy_target-{short_hash(identity)}"
+    family_file = write_family(cache / "families", "proxy_target", identity["family"])
+    render = folder / "render"
+    render_run(family_file, render, proxy.n, proxy.seed, proxy.render)
+    staging = folder / ".export"
+    shutil.rmtree(staging, ignore_errors=True)
+    summary = export_run(render, staging, test_fraction=proxy.test_fraction)
+    assembling = root.with_name(f".{root.name}.{os.getpid()}.tmp")
+    shutil.rmtree(assembling, ignore_errors=True)
+    frames = {}
+    for split in gs3d.SPLITS:
+        (assembling / split).mkdir(parents=True)
+        names = []
+        ordered = sorted(gs3d.list_frames(staging, split), key=lambda item: int(item[1].name))
+        for position, (_, frame) in enumerate(ordered):
+            # Consecutive frames of a split form a sequence, as the real dataset's recordings do.
+            sequence = f"{frame.parent.name}-{split}{position // proxy.frames_per_sequence:03d}"
+            (assembling / split / sequence).mkdir(exist_ok=True)
+            os.rename(frame, assembling / split / sequence / frame.name)
+            names.append(f"{split}/{sequence}/{frame.name}")
+        frames[split] = names
+    record = {"format": PROXY_FORMAT, "label": PROXY_LABEL, "identity_sha": short_hash(identity),
+              "identity": identity, "render": str(render), "frames": frames,
+              "exported": {split: len(indices) for split, indices in summary.written.items()}}
+    (assembling / PROXY_RECORD).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    shutil.rmtree(staging, ignore_errors=True)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    if root.exists():
+        root.rmdir()  # empty (checked by the caller)
+    os.replace(assembling, root)

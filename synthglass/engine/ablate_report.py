@@ -1,0 +1,372 @@
+"""The outputs of a domain-gap study: results.csv (one row per cell and seed), results.md (tables
+like the paper's, mean ± standard deviation over seeds, the best value per column in bold) and
+PNG plots (metric vs real fraction, vs synthetic size, knob contributions).
+
+Everything here works on plain row dicts (`CellRow`), so it is tested with made-up metrics.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+LOWER_IS_BETTER = frozenset({"seg_mae", "ber", "abs_rel", "depth_mae", "rmse"})
+"""Flat metric names (engine.evaluate.METRIC_NAMES) where smaller is better."""
+METRIC_TITLES = {"iou": "IoU", "f1": "F1", "fbeta": "max F_beta", "seg_mae": "MAE (seg)", "ber": "BER",
+                 "abs_rel": "Abs. Rel.", "depth_mae": "MAE (depth)", "rmse": "RMSE", "delta1": "δ1",
+                 "delta2": "δ2", "delta3": "δ3"}
+SOURCE_TITLES = {"real_only": "real only", "synthetic_only": "synthetic only (zero-shot)",
+                 "pretrain_finetune": "synthetic pretraining + real fine-tuning", "mixed": "synthetic + real mixed"}
+CSV_FIELDS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off", "mix_ratio", "seed",
+              "target", "status", "error", "train_steps", "train_seconds", "pretrain_seconds", "eval_seconds",
+              "test_images", "checkpoint", "config")
+
+
+@dataclass
+class CellRow:
+    """One cell (one seed) as the outputs show it; metrics empty unless status is finished."""
+
+    cell_id: str
+    group_id: str
+    source: str
+    seed: int
+    real_fraction: float | None = None
+    synthetic_size: int | None = None
+    knob_off: str | None = None
+    mix_ratio: float | None = None
+    status: str = "pending"
+    """finished, failed or pending (not run yet)."""
+    error: str = ""
+    metrics: dict[str, float] = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+    """train_steps, train_seconds, pretrain_seconds, eval_seconds, test_images, checkpoint, config."""
+
+
+def _text(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else repr(value)
+    return str(value)
+
+
+def write_csv(path: Path, rows: list[CellRow], metric_names: list[str], target: str) -> None:
+    """results.csv: the fields of CSV_FIELDS, then every metric (empty unless finished)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(list(CSV_FIELDS) + list(metric_names))
+    for row in rows:
+        base = {"cell_id": row.cell_id, "group_id": row.group_id, "source": row.source,
+                "real_fraction": row.real_fraction, "synthetic_size": row.synthetic_size, "knob_off": row.knob_off,
+                "mix_ratio": row.mix_ratio, "seed": row.seed, "target": target, "status": row.status,
+                "error": row.error.splitlines()[0] if row.error else "", **row.info}
+        writer.writerow([_text(base.get(name)) for name in CSV_FIELDS]
+                        + [_text(row.metrics.get(name)) if row.status == "finished" else "" for name in metric_names])
+    _write_text(path, buffer.getvalue())
+
+
+def _write_text(path: Path, text: str) -> None:
+    temporary = path.with_name(f".{path.name}.tmp")
+    temporary.write_text(text, encoding="utf-8")
+    temporary.replace(path)
+
+
+# ----------------------------------------------------------------------------- aggregation
+
+
+@dataclass
+class Group:
+    """The seeds of one cell configuration: mean and standard deviation per metric."""
+
+    group_id: str
+    source: str
+    real_fraction: float | None
+    synthetic_size: int | None
+    knob_off: str | None
+    mix_ratio: float | None
+    rows: list[CellRow]
+
+    @property
+    def finished(self) -> list[CellRow]:
+        return [row for row in self.rows if row.status == "finished"]
+
+    def mean(self, metric: str) -> float:
+        values = [row.metrics.get(metric, math.nan) for row in self.finished]
+        values = [v for v in values if v is not None and not math.isnan(v)]
+        return sum(values) / len(values) if values else math.nan
+
+    def std(self, metric: str) -> float:
+        """Sample standard deviation over seeds (nan with fewer than two finished seeds)."""
+        values = [row.metrics.get(metric, math.nan) for row in self.finished]
+        values = [v for v in values if v is not None and not math.isnan(v)]
+        if len(values) < 2:
+            return math.nan
+        mean = sum(values) / len(values)
+        return math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+
+
+def group_rows(rows: list[CellRow]) -> dict[str, Group]:
+    groups: dict[str, Group] = {}
+    for row in rows:
+        group = groups.get(row.group_id)
+        if group is None:
+            group = groups[row.group_id] = Group(row.group_id, row.source, row.real_fraction, row.synthetic_size,
+                                                 row.knob_off, row.mix_ratio, [])
+        group.rows.append(row)
+    return groups
+
+
+def contribution(all_on: Group, knob_off: Group, metric: str) -> float:
+    """What a knob buys: the metric with every knob on minus the metric with the knob off, sign
+    flipped for lower-is-better metrics, so that positive always means the knob helps."""
+    delta = all_on.mean(metric) - knob_off.mean(metric)
+    return -delta if metric in LOWER_IS_BETTER else delta
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def _decimals(metric: str) -> int:
+    return 2 if metric == "ber" else 3
+
+
+def format_value(mean: float, std: float, metric: str) -> str:
+    """`0.712 ± 0.013` (3 decimals, BER in percent with 2), `0.712` for one seed, `–` for nan."""
+    if math.isnan(mean):
+        return "–"
+    places = _decimals(metric)
+    text = f"{mean:.{places}f}"
+    return text if math.isnan(std) else f"{text} ± {std:.{places}f}"
+
+
+def best_values(groups: list[Group], metric: str) -> float:
+    """The best mean of a column, rounded as displayed (ties by display are all bold)."""
+    means = [round(g.mean(metric), _decimals(metric)) for g in groups if not math.isnan(g.mean(metric))]
+    if not means:
+        return math.nan
+    return min(means) if metric in LOWER_IS_BETTER else max(means)
+
+
+def markdown_table(headers: list[str], described: list[tuple[list[str], Group]], metrics: list[str]) -> str:
+    """A table: descriptor columns, a seeds column, one column per metric (↑/↓), best in bold."""
+    arrows = [f"{METRIC_TITLES.get(m, m)} {'↓' if m in LOWER_IS_BETTER else '↑'}" for m in metrics]
+    lines = ["| " + " | ".join(headers + ["seeds"] + arrows) + " |",
+             "| " + " | ".join(["---"] * len(headers) + ["---:"] * (1 + len(metrics))) + " |"]
+    groups = [group for _, group in described]
+    best = {m: best_values(groups, m) for m in metrics}
+    for cells, group in described:
+        done, total = len(group.finished), len(group.rows)
+        seeds = f"{done}" if done == total else f"{done} of {total}" + (" (failed)" if any(
+            r.status == "failed" for r in group.rows) else "")
+        values = []
+        for metric in metrics:
+            mean, std = group.mean(metric), group.std(metric)
+            text = format_value(mean, std, metric)
+            if not math.isnan(mean) and round(mean, _decimals(metric)) == best[metric]:
+                text = f"**{text}**"
+            values.append(text)
+        lines.append("| " + " | ".join(cells + [seeds] + values) + " |")
+    return "\n".join(lines)
+
+
+def _fraction_text(fraction: float | None) -> str:
+    return "–" if fraction is None else f"{100 * fraction:g} %"
+
+
+def _size_text(size: int | None) -> str:
+    return "–" if size is None else f"{size}"
+
+
+@dataclass
+class Study:
+    """Which groups belong to which table (filled by the orchestrator from the matrix)."""
+
+    title: str
+    target: str
+    is_proxy: bool
+    sources: list[Group] = field(default_factory=list)
+    """Rows of the sources and real-budget table."""
+    scale: list[Group] = field(default_factory=list)
+    """Rows of the synthetic scale table."""
+    knobs: list[tuple[str, Group, Group | None]] = field(default_factory=list)
+    """Rows of the leave-one-out table: (source, group, the source's group with every knob on)."""
+    notes: list[str] = field(default_factory=list)
+
+
+def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[str], plots: dict[str, str]) -> str:
+    """results.md: the title (saying when the target is a proxy), one table per part of the study."""
+    lines = [f"# {study.title}", ""]
+    if study.is_proxy:
+        lines += [f"**Target domain: {study.target}.** Every number below is measured on the test split of "
+                  "a rendered stand-in for the real dataset (a GS3D export of renders of a deliberately "
+                  "different scene family and appearance). It checks the pipeline; it says nothing about "
+                  "real glass.", ""]
+    else:
+        lines += [f"Target domain: {study.target} (the test split of the real dataset).", ""]
+    lines += ["Mean ± standard deviation over training seeds; the best value of each column in bold "
+              "(↑ higher is better, ↓ lower is better). Every cell selects its checkpoint on a validation "
+              "split only and is evaluated on the same test split.", ""]
+    if study.sources:
+        lines += ["## Training sources and real-data budget", ""]
+        described = [([SOURCE_TITLES.get(g.source, g.source), _fraction_text(g.real_fraction),
+                       _size_text(g.synthetic_size)], g) for g in study.sources]
+        lines += [markdown_table(["source", "real data", "synthetic images"], described, table_metrics), ""]
+        if "real_fraction" in plots:
+            lines += [f"![metrics vs real fraction]({plots['real_fraction']})", ""]
+    if study.scale:
+        lines += ["## Synthetic scale", ""]
+        described = [([SOURCE_TITLES.get(g.source, g.source), _size_text(g.synthetic_size),
+                       _fraction_text(g.real_fraction)], g) for g in study.scale]
+        lines += [markdown_table(["source", "synthetic images", "real data"], described, table_metrics), ""]
+        if "synthetic_size" in plots:
+            lines += [f"![metrics vs synthetic size]({plots['synthetic_size']})", ""]
+    if study.knobs:
+        lines += ["## Leave-one-out randomisation", ""]
+        described = [([g.knob_off or "none (all on)", SOURCE_TITLES.get(g.source, g.source),
+                       _fraction_text(g.real_fraction)], g) for _, g, _ in study.knobs]
+        lines += [markdown_table(["knob off", "source", "real data"], described, table_metrics), ""]
+        lines += ["What each knob buys (metric with every knob on minus metric with the knob off, sign "
+                  "flipped for ↓ metrics: positive = the knob helps):", ""]
+        header = ["knob", "source"] + [METRIC_TITLES.get(m, m) for m in plot_metrics]
+        lines += ["| " + " | ".join(header) + " |", "| " + " | ".join(["---", "---"] + ["---:"] * len(plot_metrics)) + " |"]
+        for source, group, baseline in study.knobs:
+            if group.knob_off is None or baseline is None:
+                continue
+            values = []
+            for metric in plot_metrics:
+                value = contribution(baseline, group, metric)
+                values.append("–" if math.isnan(value) else f"{value:+.{_decimals(metric)}f}")
+            lines.append("| " + " | ".join([group.knob_off, SOURCE_TITLES.get(source, source)] + values) + " |")
+        lines.append("")
+        if "knobs" in plots:
+            lines += [f"![knob contributions]({plots['knobs']})", ""]
+    lines += study.notes
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_markdown(path: Path, text: str) -> None:
+    _write_text(path, text)
+
+
+# ----------------------------------------------------------------------------- plots
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no display
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _panels(plt, metrics: list[str], title: str):
+    figure, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.6), squeeze=False)
+    figure.suptitle(title, fontsize=10)
+    return figure, axes[0]
+
+
+def _label(metric: str) -> str:
+    return f"{METRIC_TITLES.get(metric, metric)} ({'lower' if metric in LOWER_IS_BETTER else 'higher'} is better)"
+
+
+def _finish(plt, figure, path: Path) -> None:
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _errorbar(axis, xs, groups: list[Group], metric: str, label: str, **style):
+    means = [g.mean(metric) for g in groups]
+    stds = [0.0 if math.isnan(g.std(metric)) else g.std(metric) for g in groups]
+    points = [(x, m, s) for x, m, s in zip(xs, means, stds) if not math.isnan(m)]
+    if not points:
+        return False
+    x, m, s = zip(*points)
+    axis.errorbar(x, m, yerr=s, marker="o", capsize=3, label=label, **style)
+    return True
+
+
+def plot_real_fraction(path: Path, groups: list[Group], metrics: list[str], title: str) -> bool:
+    """Metric vs real fraction, one line per source; synthetic_only as a dashed level. False when
+    there is nothing finished to draw."""
+    by_source: dict[str, list[Group]] = {}
+    for group in groups:
+        by_source.setdefault(group.source, []).append(group)
+    fractions = sorted({g.real_fraction for g in groups if g.real_fraction is not None})
+    if not any(g.finished for g in groups) or not fractions:
+        return False
+    plt = _pyplot()
+    figure, axes = _panels(plt, metrics, title)
+    for axis, metric in zip(axes, metrics):
+        for source, members in by_source.items():
+            if source == "synthetic_only":
+                level = members[0].mean(metric)
+                if not math.isnan(level):
+                    axis.axhline(level, linestyle="--", color="grey", label=SOURCE_TITLES[source])
+                continue
+            members = sorted(members, key=lambda g: g.real_fraction)
+            _errorbar(axis, [100 * g.real_fraction for g in members], members, metric, SOURCE_TITLES.get(source, source))
+        axis.set_xlabel("real training data (% of the training split)")
+        axis.set_ylabel(_label(metric))
+        axis.set_xticks([100 * f for f in fractions])
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    _finish(plt, figure, path)
+    return True
+
+
+def plot_synthetic_size(path: Path, groups: list[Group], metrics: list[str], title: str) -> bool:
+    """Metric vs synthetic training images, one line per source."""
+    if not any(g.finished for g in groups):
+        return False
+    plt = _pyplot()
+    figure, axes = _panels(plt, metrics, title)
+    sizes = sorted({g.synthetic_size for g in groups})
+    for axis, metric in zip(axes, metrics):
+        for source in sorted({g.source for g in groups}):
+            members = sorted((g for g in groups if g.source == source), key=lambda g: g.synthetic_size)
+            _errorbar(axis, [g.synthetic_size for g in members], members, metric, SOURCE_TITLES.get(source, source))
+        if len(sizes) > 1 and sizes[-1] / sizes[0] >= 10:
+            axis.set_xscale("log")
+        axis.set_xlabel("synthetic training images")
+        axis.set_ylabel(_label(metric))
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    _finish(plt, figure, path)
+    return True
+
+
+def plot_knobs(path: Path, pairs: list[tuple[str, Group, Group]], metrics: list[str], title: str) -> bool:
+    """Bars: what each knob buys (see `contribution`), one bar series per source."""
+    pairs = [(s, g, b) for s, g, b in pairs if g.finished and b.finished]
+    if not pairs:
+        return False
+    plt = _pyplot()
+    figure, axes = _panels(plt, metrics, title)
+    knobs = list(dict.fromkeys(g.knob_off for _, g, _ in pairs))
+    sources = list(dict.fromkeys(s for s, _, _ in pairs))
+    width = 0.8 / len(sources)
+    for axis, metric in zip(axes, metrics):
+        for k, source in enumerate(sources):
+            xs, heights, errors = [], [], []
+            for i, knob in enumerate(knobs):
+                for s, group, baseline in pairs:
+                    if s == source and group.knob_off == knob:
+                        value = contribution(baseline, group, metric)
+                        spread = [x for x in (group.std(metric), baseline.std(metric)) if not math.isnan(x)]
+                        xs.append(i + (k - (len(sources) - 1) / 2) * width)
+                        heights.append(0.0 if math.isnan(value) else value)
+                        errors.append(math.sqrt(sum(x * x for x in spread)) if spread else 0.0)
+            axis.bar(xs, heights, width=width, yerr=errors, capsize=3, label=SOURCE_TITLES.get(source, source))
+        axis.axhline(0.0, color="black", linewidth=0.8)
+        axis.set_xticks(range(len(knobs)))
+        axis.set_xticklabels(knobs, rotation=30, ha="right", fontsize=8)
+        axis.set_ylabel(f"{METRIC_TITLES.get(metric, metric)} gained by the knob")
+        axis.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=7)
+    _finish(plt, figure, path)
+    return True

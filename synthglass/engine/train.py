@@ -1,0 +1,388 @@
+"""The training loop: pretraining, fine-tuning (`init`), exact resume, DDP, mixed precision.
+
+A run folder holds `config.yaml` (the resolved config), `model.yaml` (every architecture field),
+`splits.json` (the members of every split used), `last.pt` (after every epoch, every
+`train.checkpoint_every` steps, and when the run stops), `best.pt` (the best validation
+`train.select_metric`, weights only), `train.csv` and `val.csv`, and `tensorboard/`.
+
+Resume restores the model, optimiser, scheduler, loss scaler, the torch RNG state of every
+process, the step, the epoch and the position inside it; the data order and augmentation are
+functions of (seed, epoch, position) (see `engine.data`), so a resumed run repeats the losses of
+an uninterrupted one. A NaN or Inf loss or gradient norm skips its step on every process; after
+`train.max_nonfinite_steps` skipped steps the run stops with a `TrainingError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from pathlib import Path
+
+import torch
+import yaml
+from torch.nn.parallel import DistributedDataParallel
+
+from synthglass.engine import checkpoint as checkpoints
+from synthglass.engine import data as engine_data
+from synthglass.engine import distributed, evaluate
+from synthglass.engine.config import TrainConfig, config_to_dict, dump_config
+from synthglass.engine.logging import CsvLog, TensorBoardLog, progress_bar
+from synthglass.errors import UserError
+from synthglass.losses import monoglass3d_loss
+from synthglass.model import network
+from synthglass.model.backbone import init_backbone_weights
+
+# Config fields a resumed run may change (how long and how it runs, not what it computes).
+RESUMABLE_CHANGES = ("description", "train.epochs", "train.max_steps", "train.threads", "train.progress",
+                     "train.checkpoint_every", "train.log_every", "data.num_workers", "data.cache_dir",
+                     "model.backbone_weights")
+# Loss terms written to train.csv (every term, per stage, goes to TensorBoard).
+CSV_TERMS = ("total", "seg", "seg_bce", "seg_iou", "centerness", "plane", "plane_param", "plane_dist", "plane_depth")
+
+
+class TrainingError(UserError):
+    """The run cannot go on (too many non-finite losses, too little data)."""
+
+
+def _flatten(mapping: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and value and key not in ("overrides",):
+            flat.update(_flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def config_changes(saved: dict, current: dict) -> list[str]:
+    """Dotted keys whose values differ between two plain configs."""
+    a, b = _flatten(saved), _flatten(current)
+    return sorted(key for key in set(a) | set(b) if a.get(key) != b.get(key))
+
+
+def _unwrap(model: torch.nn.Module) -> network.MonoGlass3D:
+    return model.module if isinstance(model, DistributedDataParallel) else model
+
+
+class Trainer:
+    """One run; `run()` trains to the end (or `max_steps`) and returns a summary dict."""
+
+    def __init__(self, config: TrainConfig, out: Path, context: distributed.Context, init: Path | None,
+                 resume: bool, origin: str, on_step=None):
+        self.config, self.out, self.context, self.origin = config, Path(out), context, origin
+        self.on_step = on_step
+        self.model_config = config.model.resolved()
+        self.amp = "off" if context.device.type != "cuda" else config.train.amp
+        torch.set_num_threads(config.train.threads or distributed.default_threads(context))
+        # Everything that can fail on bad input is checked before the run folder is touched.
+        payload = self._check_folder(init, resume)
+        self.splits = engine_data.build_splits(config.data, origin)
+        self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed)
+        self.val_sets = engine_data.validation_datasets(config.data, self.splits)
+        self._check_validation_keys()
+        torch.manual_seed(config.train.seed)  # the same initial weights on every process
+        model = network.MonoGlass3D(self.model_config)
+        if payload is None and init is None:
+            init_backbone_weights(model.backbone, config.model.backbone_weights)
+        self.model = model.to(context.device)
+        self.optimizer = self._optimizer(self.model)
+        self.scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
+            self.optimizer, mode=config.scheduler.mode, factor=config.scheduler.factor,
+            patience=config.scheduler.patience)
+        self.scaler = torch.amp.GradScaler("cuda", enabled=self.amp != "off"
+                                           and evaluate.amp_dtype(self.amp) == torch.float16)
+        self.progress = {"epoch": 0, "batch": 0, "step": 0, "nonfinite_steps": 0, "skipped_samples": 0,
+                         "best_value": None, "best_epoch": None, "finished": False}
+        if init is not None:
+            self._load_init(init)
+        if payload is not None:
+            self._restore(payload)
+        if context.distributed:
+            ids = [context.device.index] if context.device.type == "cuda" else None
+            self.model = DistributedDataParallel(self.model, device_ids=ids)
+        self.train_log = self.val_log = self.tensorboard = None
+        if context.is_main:
+            self._write_folder()
+            if not self.val_sets:
+                warnings.warn("no source has a validation split: no validation, no best.pt, no scheduler steps",
+                              stacklevel=2)
+            self.train_log, self.val_log = CsvLog(self.out / "train.csv"), CsvLog(self.out / "val.csv")
+            if payload is not None:
+                self.train_log.truncate_after(self.progress["step"])
+                self.val_log.truncate_after(self.progress["step"])
+            self.tensorboard = TensorBoardLog(self.out / "tensorboard",
+                                              purge_step=self.progress["step"] + 1 if payload is not None else None)
+        distributed.barrier(context)
+
+    # ------------------------------------------------------------------ setup
+
+    def _check_folder(self, init: Path | None, resume: bool) -> dict | None:
+        """Check the run folder; the contents of last.pt when resuming, else None."""
+        last = self.out / "last.pt"
+        if resume and init is not None:
+            raise UserError("--init and --resume exclude each other (a resumed run's checkpoint holds every weight)")
+        if not resume:
+            if last.is_file():
+                raise UserError(f"{self.out} already holds a run (last.pt): pass --resume to continue it or "
+                                "another --out")
+            return None
+        if not last.is_file():
+            raise checkpoints.CheckpointError(f"nothing to resume: {last} does not exist")
+        payload = checkpoints.load(last)
+        checkpoints.check_compatible(payload, last, self.config.model.variant, self.model_config, self.origin)
+        changed = [key for key in config_changes(payload["train_config"], config_to_dict(self.config))
+                   if not any(key == allowed or key.startswith(allowed + ".") for allowed in RESUMABLE_CHANGES)]
+        if changed:
+            raise UserError(f"--resume: {self.origin} differs from the run's saved config in {', '.join(changed)} "
+                            f"(only {', '.join(RESUMABLE_CHANGES)} may change)")
+        return payload
+
+    def _check_validation_keys(self) -> None:
+        if not self.val_sets:
+            return
+        known = evaluate.validation_keys(list(self.val_sets), self.model_config.predict_plane)
+        for name, key in (("scheduler.monitor", self.config.scheduler.monitor),
+                          ("train.select_metric", self.config.train.select_metric)):
+            if key not in known:
+                raise UserError(f"{self.origin}: {name} = {key!r} is not a validation quantity of this run; "
+                                f"known: {', '.join(known)}")
+
+    def _write_folder(self) -> None:
+        """config.yaml (resolved), model.yaml (every architecture field), splits.json."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "config.yaml").write_text(dump_config(self.config), encoding="utf-8")
+        (self.out / "model.yaml").write_text(
+            yaml.safe_dump(checkpoints.model_config_to_dict(self.model_config), sort_keys=False,
+                           default_flow_style=None), encoding="utf-8")
+        engine_data.save_split_records(self.out / "splits.json", self.splits)
+
+    def _optimizer(self, model: network.MonoGlass3D) -> torch.optim.Optimizer:
+        optim = self.config.optim
+        groups = [
+            {"params": list(model.backbone.parameters()), "lr": optim.backbone_lr, "name": "backbone"},
+            {"params": list(model.decoder_parameters()), "lr": optim.lr, "name": "rest"},
+        ]
+        return torch.optim.AdamW(groups, lr=optim.lr, betas=optim.betas, weight_decay=optim.weight_decay)
+
+    def _load_init(self, path: Path) -> None:
+        payload = checkpoints.load(path)
+        checkpoints.check_compatible(payload, path, self.config.model.variant, self.model_config, self.origin)
+        self.model.load_state_dict(payload["model"], strict=True)
+
+    def _restore(self, payload: dict) -> None:
+        self.model.load_state_dict(payload["model"], strict=True)
+        self.optimizer.load_state_dict(payload["optimizer"])
+        self.scheduler.load_state_dict(payload["scheduler"])
+        if payload.get("scaler"):
+            self.scaler.load_state_dict(payload["scaler"])
+        self.progress.update(payload["progress"])
+        states = payload.get("rng", [])
+        if len(states) == self.context.world_size:
+            checkpoints.set_rng_state(states[self.context.rank])
+        else:
+            warnings.warn(f"the checkpoint holds RNG states of {len(states)} processes, this run has "
+                          f"{self.context.world_size}: dropout will not repeat the original run", stacklevel=2)
+
+    # ------------------------------------------------------------------ checkpoints
+
+    def _payload(self, full: bool) -> dict:
+        model = _unwrap(self.model)
+        payload = {
+            "model_variant": self.config.model.variant,
+            "model_config": checkpoints.model_config_to_dict(self.model_config),
+            "train_config": config_to_dict(self.config),
+            "config_origin": self.origin,
+            "model": model.state_dict(),
+            "progress": dict(self.progress),
+        }
+        if full:
+            payload["optimizer"] = self.optimizer.state_dict()
+            payload["scheduler"] = self.scheduler.state_dict()
+            payload["scaler"] = self.scaler.state_dict() if self.scaler.is_enabled() else {}
+        return payload
+
+    def _save_last(self) -> None:
+        states = distributed.gather_objects(checkpoints.rng_state(), self.context)
+        if self.context.is_main:
+            checkpoints.save(self.out / "last.pt", {**self._payload(full=True), "rng": states})
+        distributed.barrier(self.context)
+
+    # ------------------------------------------------------------------ steps
+
+    def _step(self, batch: dict) -> dict | None:
+        """One optimiser step; the loss terms, or None when the step was skipped (non-finite)."""
+        batch = evaluate.to_device(batch, self.context.device)
+        with evaluate.autocast(self.context.device, self.amp):
+            output = self.model(batch["image"])
+        losses = monoglass3d_loss(evaluate.float_outputs(output), batch, self.config.loss)
+        finite = distributed.all_min(torch.isfinite(losses["total"].detach()).to(torch.float32), self.context)
+        if finite.item() < 1:
+            self.optimizer.zero_grad(set_to_none=True)
+            return self._skip("loss", losses)
+        self.scaler.scale(losses["total"]).backward()
+        self.scaler.unscale_(self.optimizer)
+        clip = self.config.optim.grad_clip if self.config.optim.grad_clip is not None else math.inf
+        grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), clip)
+        if not torch.isfinite(grad_norm) and not self.scaler.is_enabled():
+            self.optimizer.zero_grad(set_to_none=True)
+            return self._skip("gradient norm", losses)
+        self.scaler.step(self.optimizer)  # with fp16 loss scaling this skips an overflowing step itself
+        self.scaler.update()
+        self.optimizer.zero_grad(set_to_none=True)
+        return {**{key: value.detach() for key, value in losses.items()}, "grad_norm": grad_norm.detach()}
+
+    def _skip(self, what: str, losses: dict) -> None:
+        self.progress["nonfinite_steps"] += 1
+        count, limit = self.progress["nonfinite_steps"], self.config.train.max_nonfinite_steps
+        terms = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in losses.items() if "@" not in k)
+        if self.context.is_main:
+            warnings.warn(f"epoch {self.progress['epoch'] + 1}, batch {self.progress['batch'] + 1}: non-finite "
+                          f"{what} ({terms}): step skipped "
+                          f"({count} of at most {limit})", stacklevel=2)
+        if count > limit:
+            raise TrainingError(
+                f"stopped: {count} steps had a non-finite {what} (limit train.max_nonfinite_steps = {limit}); "
+                f"last terms: {terms}. Lower optim.lr / optim.backbone_lr, keep optim.grad_clip, or check the data")
+        return None
+
+    def _log_step(self, epoch: int, losses: dict, images_per_s: float) -> None:
+        keys = sorted(key for key in losses if key != "grad_norm")
+        values = distributed.all_sum(torch.stack([losses[k].float() for k in keys]), self.context) / self.context.world_size
+        terms = {key: float(value) for key, value in zip(keys, values.cpu())}
+        if not self.context.is_main:
+            return
+        row = {"epoch": epoch, "step": self.progress["step"],
+               "lr_backbone": self.optimizer.param_groups[0]["lr"], "lr": self.optimizer.param_groups[1]["lr"]}
+        row.update({f"loss_{key}": terms[key] for key in CSV_TERMS if key in terms})
+        row.update({"grad_norm": float(losses["grad_norm"]), "images_per_s": images_per_s,
+                    "nonfinite_steps": self.progress["nonfinite_steps"],
+                    "skipped_samples": self.progress["skipped_samples"]})
+        self.train_log.write(row)
+        scalars = {f"train/{key}": value for key, value in terms.items()}
+        scalars.update({"train/lr_backbone": row["lr_backbone"], "train/lr": row["lr"],
+                        "train/images_per_s": images_per_s, "train/grad_norm": row["grad_norm"]})
+        self.tensorboard.scalars(scalars, self.progress["step"])
+
+    # ------------------------------------------------------------------ validation
+
+    def _validate(self, epoch: int, scheduler_step: bool) -> dict:
+        if not self.val_sets:
+            return {}
+        data = self.config.data
+        # The bare module: DDP's forward would broadcast buffers, a collective that processes with
+        # unequal numbers of validation batches would wait on forever.
+        results = evaluate.validate(_unwrap(self.model), self.val_sets, data.val_batch_size or data.batch_size,
+                                    data.num_workers, self.context, self.amp, self.config.loss)
+        monitor = results[self.config.scheduler.monitor]  # both keys checked at start-up
+        if scheduler_step and not math.isnan(monitor):
+            self.scheduler.step(monitor)
+        selected = results[self.config.train.select_metric]
+        best = self.progress["best_value"]
+        better = not math.isnan(selected) and (
+            best is None or (selected < best if self.config.train.select_mode == "min" else selected > best))
+        if better:
+            self.progress["best_value"], self.progress["best_epoch"] = float(selected), epoch
+            if self.context.is_main:
+                checkpoints.save(self.out / "best.pt", self._payload(full=False))
+        if self.context.is_main:
+            self.val_log.write({"epoch": epoch, "step": self.progress["step"], **results})
+            self.tensorboard.scalars(results, self.progress["step"])
+            self.tensorboard.flush()
+        return results
+
+    # ------------------------------------------------------------------ the loop
+
+    def run(self) -> dict:
+        try:
+            return self._loop()
+        finally:
+            if self.tensorboard is not None:
+                self.tensorboard.close()
+
+    def _loop(self) -> dict:
+        train = self.config.train
+        data = self.config.data
+        world, rank = self.context.world_size, self.context.rank
+        results: dict = {}
+        stopped = False
+        started = time.perf_counter()
+        while self.progress["epoch"] < train.epochs and not stopped:
+            epoch = self.progress["epoch"]
+            self.mixture.set_epoch(epoch)
+            batches = engine_data.EpochBatches(len(self.mixture), data.batch_size, rank, world,
+                                               start=self.progress["batch"])
+            if batches.batches == 0:
+                raise TrainingError(f"{self.origin}: {len(self.mixture)} training samples per epoch are fewer than "
+                                    f"batch_size {data.batch_size} x {world} processes")
+            generator = torch.Generator().manual_seed(train.seed)  # keeps the global RNG out of the loader
+            loader = torch.utils.data.DataLoader(
+                self.mixture, batch_sampler=batches, num_workers=data.num_workers, collate_fn=engine_data.collate,
+                pin_memory=self.context.device.type == "cuda", generator=generator)
+            bar = progress_bar(batches.batches, f"epoch {epoch + 1}/{train.epochs}",
+                               train.progress and self.context.is_main)
+            bar.update(self.progress["batch"])
+            self.model.train()
+            tick = time.perf_counter()
+            for batch in engine_data.batches_of(loader):
+                self.progress["skipped_samples"] += int(sum(batch["skipped"]))
+                losses = self._step(batch)
+                self.progress["batch"] += 1
+                now = time.perf_counter()
+                images_per_s = data.batch_size * world / max(now - tick, 1e-9)
+                tick = now
+                if losses is not None:
+                    self.progress["step"] += 1
+                    if self.progress["step"] % train.log_every == 0:
+                        self._log_step(epoch, losses, images_per_s)
+                    bar.set_postfix_str(f"loss {float(losses['total']):.4f}, {images_per_s:.1f} img/s")
+                bar.update(1)
+                if self.on_step is not None:
+                    self.on_step(self.progress["step"])
+                if train.max_steps is not None and self.progress["step"] >= train.max_steps:
+                    stopped = True
+                    break
+                if train.checkpoint_every and self.progress["step"] % train.checkpoint_every == 0:
+                    self._save_last()
+            bar.close()
+            epoch_done = self.progress["batch"] >= batches.batches
+            if epoch_done:
+                self.progress["epoch"], self.progress["batch"] = epoch + 1, 0
+            last_epoch = self.progress["epoch"] >= train.epochs
+            if epoch_done and ((epoch + 1) % train.val_every == 0 or last_epoch):
+                results = self._validate(epoch, scheduler_step=True)
+            elif stopped:
+                results = self._validate(epoch, scheduler_step=False)  # a final look; the schedule is untouched
+            self.progress["finished"] = last_epoch
+            self._save_last()
+            if self.context.is_main:
+                self._print_epoch(epoch, results)
+        return {"steps": self.progress["step"], "epochs": self.progress["epoch"],
+                "finished": self.progress["finished"], "nonfinite_steps": self.progress["nonfinite_steps"],
+                "skipped_samples": self.progress["skipped_samples"], "best_value": self.progress["best_value"],
+                "best_epoch": self.progress["best_epoch"], "validation": results,
+                "seconds": time.perf_counter() - started, "out": str(self.out)}
+
+    def _print_epoch(self, epoch: int, results: dict) -> None:
+        shown = ", ".join(f"{key} {results[key]:.4f}" for key in ("val/loss", "val/iou", "val/abs_rel")
+                          if key in results and not math.isnan(results[key]))
+        print(f"epoch {epoch + 1}/{self.config.train.epochs}: step {self.progress['step']}"
+              + (f", {shown}" if shown else ""), flush=True)
+
+
+def train(config: TrainConfig, out: Path | str, init: Path | str | None = None, resume: bool = False,
+          device: str = "auto", origin: str = "<config>", on_step=None) -> dict:
+    """Train one run into `out` (see the module docstring); returns the Trainer's summary.
+
+    `on_step(step)` is called after every batch (tests use it to interrupt a run)."""
+    context = distributed.setup(device)
+    try:
+        trainer = Trainer(config, Path(out), context, Path(init) if init is not None else None, resume, origin, on_step)
+        return trainer.run()
+    finally:
+        distributed.cleanup(context)
+
+
+
+__all__ = ["Trainer", "TrainingError", "config_changes", "train"]
