@@ -67,12 +67,14 @@ class Study:
     """One study folder: plans the cells, runs the missing ones, writes the outputs."""
 
     def __init__(self, config: AblationConfig, out: Path | str, origin: str, device: str = "auto",
-                 threads: int | None = None, log=print):
+                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1), build: bool = True):
+        """`shard` (i, K): run only the cells of shard i of K (cells sharing a pretraining stay
+        together); `build` False: do not render a missing proxy target (for rewriting outputs)."""
         self.config, self.out, self.origin = config, Path(out), origin
-        self.device, self.threads, self.log = device, threads, log
+        self.device, self.threads, self.log, self.shard = device, threads, log, shard
         self.cache = Path(config.cache) if config.cache else self.out / "cache"
         self.failed_pretraining: dict[str, str] = {}
-        self.target = ablate_data.target_root(config, self.cache, origin)  # may render the proxy target
+        self.target = ablate_data.target_root(config, self.cache, origin, build)  # may render the proxy
         self.sets = ablate_data.SyntheticSets(config, self.cache)
         target_identity = ({"proxy_target": ablate_data.short_hash(ablate_data.proxy_identity(config))}
                            if config.proxy_target is not None else {"root": config.real.root})
@@ -89,8 +91,12 @@ class Study:
         (self.out / "study.yaml").write_text(yaml.safe_dump(config_to_dict(self.config), sort_keys=False),
                                              encoding="utf-8")
         summary = AblationSummary()
-        total = len(self.cells)
-        for number, cell in enumerate(self.cells, 1):
+        cells = [cell for cell in self.cells if self.shard_of(cell) == self.shard[0]]
+        total = len(cells)
+        shard = f" (shard {self.shard[0]}/{self.shard[1]})" if self.shard[1] > 1 else ""
+        self.log(f"target: {self.target} ({self.config.target_label}); "
+                 f"{total} of {len(self.cells)} cells{shard}")
+        for number, cell in enumerate(cells, 1):
             cell_id = self.ids[cell]
             folder = self.out / "cells" / cell_id
             if (folder / "metrics.json").is_file():
@@ -102,10 +108,8 @@ class Study:
             try:
                 self._run_cell(cell, folder)
             except Exception as error:  # a failing cell is recorded; the others still run
-                message = str(error).strip() or type(error).__name__
-                (folder / "error.txt").write_text(f"{type(error).__name__}: {message}\n\n{traceback.format_exc()}",
-                                                  encoding="utf-8")
-                self.log(f"[{number}/{total}] {cell_id}: FAILED ({message.splitlines()[0]})")
+                message = record_error(folder, error)
+                self.log(f"[{number}/{total}] {cell_id}: FAILED ({message})")
                 summary.failed.append(cell_id)
                 continue
             self.log(f"[{number}/{total}] {cell_id}: finished in {time.perf_counter() - start:.1f} s")
@@ -113,10 +117,33 @@ class Study:
         summary.outputs = self.write_outputs()
         return summary
 
+    def shard_of(self, cell: CellSpec) -> int:
+        """The shard that runs `cell`: by its pretraining job when it has one, so that a
+        pretraining is never run by two shards."""
+        job = ablate_cells.pretrain_of(cell)
+        key = self.planner.pretrain_id(job) if job is not None else self.ids[cell]
+        return int(ablate_data.short_hash(key), 16) % self.shard[1]
+
+    def prepare(self) -> list[Path]:
+        """Render every synthetic set the cells need (the target is built by the constructor), so
+        that shards started afterwards only train. Returns the synthetic run folders."""
+        folders = {}
+        for cell in self.cells:
+            job = ablate_cells.pretrain_of(cell)
+            runs = [self.planner.cell_config(cell)]
+            if job is not None:
+                runs.append(self.planner.pretrain_config(job))
+            for train in filter(None, runs):
+                resolved = ablate_cells.resolve_roots(train, self.target, self.sets.view)
+                for source in resolved["data"]["sources"]:
+                    if source["kind"] == "native":
+                        folders[source["root"]] = Path(source["root"])
+        return sorted(folders.values())
+
     def _cell_record(self, cell: CellSpec) -> dict:
         job = ablate_cells.pretrain_of(cell)
-        return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell], "cell": asdict(cell),
-                "target": str(self.target), "target_kind": self.config.target_label,
+        return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell],
+                "cell": asdict(cell), "target": str(self.target), "target_kind": self.config.target_label,
                 "pretrain": None if job is None else {"job_id": self.planner.pretrain_id(job),
                                                       "train_config": self.planner.pretrain_config(job)},
                 "train_config": self.planner.cell_config(cell)}
@@ -138,7 +165,8 @@ class Study:
         own = self.planner.cell_config(cell)
         if own is not None:
             init = checkpoint if cell.source == "pretrain_finetune" else None
-            checkpoint, train_summary = self._train(own, folder, init, f"{self.origin} (cell {self.ids[cell]})")
+            origin = f"{self.origin} (cell {self.ids[cell]})"
+            checkpoint, train_summary = self._train(own, folder, init, origin)
             info["train_seconds"] = train_summary.get("seconds")
             info["train_steps"] = train_summary.get("steps")
         start = time.perf_counter()
@@ -157,7 +185,8 @@ class Study:
         """best.pt of the pretraining job (run once, shared by every cell that needs it)."""
         job_id = self.planner.pretrain_id(job)
         if job_id in self.failed_pretraining:
-            raise UserError(f"pretraining {job_id} failed earlier in this run: {self.failed_pretraining[job_id]}")
+            raise UserError(f"pretraining {job_id} failed earlier in this run: "
+                            f"{self.failed_pretraining[job_id]}")
         folder = self.cache / "pretrain" / job_id
         try:
             folder.mkdir(parents=True, exist_ok=True)
@@ -165,13 +194,13 @@ class Study:
                 shutil.rmtree(folder / "train", ignore_errors=True)
                 (folder / "error.txt").unlink()
             train = self.planner.pretrain_config(job)
-            write_json_atomic(folder / "job.json", {"job_id": job_id, "job": asdict(job), "train_config": train})
-            self.log(f"  pretraining {job_id}")
+            write_json_atomic(folder / "job.json",
+                              {"job_id": job_id, "job": asdict(job), "train_config": train})
+            if not (folder / "done.json").is_file():
+                self.log(f"  pretraining {job_id} (shared by every cell that starts from it)")
             return self._train(train, folder, None, f"{self.origin} (pretraining {job_id})")
         except Exception as error:
-            message = (str(error).strip() or type(error).__name__).splitlines()[0]
-            (folder / "error.txt").write_text(f"{type(error).__name__}: {message}\n\n{traceback.format_exc()}",
-                                              encoding="utf-8")
+            message = record_error(folder, error)
             self.failed_pretraining[job_id] = message
             raise UserError(f"pretraining {job_id} failed: {message}") from error
 
@@ -181,7 +210,7 @@ class Study:
         from synthglass.engine.train import train as train_run
 
         done, run = folder / "done.json", folder / "train"
-        if done.is_file():
+        if done.is_file() and (run / "best.pt").is_file():
             return run / "best.pt", _read_json(done)
         resolved = ablate_cells.resolve_roots(train, self.target, self.sets.view)
         if self.threads is not None:
@@ -192,8 +221,8 @@ class Study:
                             origin=origin)
         best = run / "best.pt"
         if not best.is_file():
-            raise UserError(f"{run}: no best.pt (no validation quantity was finite, or there is no validation "
-                            "split): the cell has no checkpoint selected on validation data")
+            raise UserError(f"{run}: no best.pt (no validation quantity was finite, or there is no "
+                            "validation split): the cell has no checkpoint selected on validation data")
         summary = {key: value for key, value in summary.items() if key != "validation"}
         write_json_atomic(done, summary)
         return best, summary
@@ -222,6 +251,7 @@ class Study:
         """results.csv, results.md and the plots from whatever cells are finished."""
         from synthglass.engine.evaluate import METRIC_NAMES
 
+        self.out.mkdir(parents=True, exist_ok=True)
         rows = self.rows()
         target = self.config.target_label
         ablate_report.write_csv(self.out / "results.csv", rows, list(METRIC_NAMES), target)
@@ -241,21 +271,19 @@ class Study:
                 baselines[group.source] = group
             study.knobs.append((group.source, group, baselines.get(group.source)))
         metrics = list(self.config.report.plot_metrics)
-        plot_title = title
         outputs = {"csv": str(self.out / "results.csv"), "md": str(self.out / "results.md")}
         plots = {}
-        drawn = {
-            "real_fraction": lambda path: ablate_report.plot_real_fraction(path, study.sources, metrics, plot_title),
-            "synthetic_size": lambda path: ablate_report.plot_synthetic_size(path, study.scale, metrics, plot_title),
-            "knobs": lambda path: ablate_report.plot_knobs(
-                path, [(s, g, b) for s, g, b in study.knobs if g.knob_off is not None and b is not None],
-                metrics, plot_title),
-        }
-        for name, draw in drawn.items():
+        knob_pairs = [(s, g, b) for s, g, b in study.knobs if g.knob_off is not None and b is not None]
+        drawn = (("real_fraction", ablate_report.plot_real_fraction, study.sources),
+                 ("synthetic_size", ablate_report.plot_synthetic_size, study.scale),
+                 ("knobs", ablate_report.plot_knobs, knob_pairs))
+        for name, draw, groups_drawn in drawn:
             path = self.out / PLOT_FILES[name]
-            if draw(path):
+            if draw(path, groups_drawn, metrics, title):
                 plots[name] = PLOT_FILES[name]
                 outputs[name] = str(path)
+            elif path.is_file():
+                path.unlink()  # a plot of an earlier matrix that this one has no data for
         failed = [row for row in rows if row.status == "failed"]
         pending = [row for row in rows if row.status == "pending"]
         if failed:
@@ -283,6 +311,15 @@ class Study:
         return total
 
 
+def record_error(folder: Path, error: Exception) -> str:
+    """Write error.txt (the message, then the traceback) into `folder`; the message's first line."""
+    message = str(error).strip() or type(error).__name__
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "error.txt").write_text(f"{type(error).__name__}: {message}\n\n{traceback.format_exc()}",
+                                      encoding="utf-8")
+    return message.splitlines()[0]
+
+
 def _duration(seconds: float) -> str:
     if seconds < 120:
         return f"{seconds:.0f} s"
@@ -304,6 +341,7 @@ def flat_metrics(overall: dict) -> dict[str, float]:
 
 
 def run_ablation(config: AblationConfig, out: Path | str, origin: str = "<config>", device: str = "auto",
-                 threads: int | None = None, log=print) -> AblationSummary:
-    """Run every missing cell of the study into `out` and write results.csv, results.md, plots."""
-    return Study(config, out, origin, device, threads, log).run()
+                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1)) -> AblationSummary:
+    """Run every missing cell (of `shard`) of the study into `out`; write results.csv, results.md
+    and the plots."""
+    return Study(config, out, origin, device, threads, log, shard).run()

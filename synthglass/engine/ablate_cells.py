@@ -20,6 +20,8 @@ from synthglass.engine.ablate_data import renders_for_training, short_hash
 
 REAL_NAME = "real"
 SYNTHETIC_NAME = "synthetic"
+TARGET_PLACEHOLDER = "<target>"
+ALL_KNOBS = "all-knobs"
 # Training fields that change how a run runs, not what it computes: left out of cell ids, so that
 # e.g. more CPU threads or another cache folder on a rerun still finds the finished cells.
 RUN_ONLY_KEYS = (("description",), ("train", "threads"), ("train", "progress"), ("train", "log_every"),
@@ -75,14 +77,16 @@ class PretrainSpec:
     seed: int
 
     def label(self) -> str:
-        return f"pretrain-n{self.synthetic_size}" + (f"-no_{self.knob}" if self.knob else "") + f"-s{self.seed}"
+        knob = f"-no_{self.knob}" if self.knob else ""
+        return f"pretrain-n{self.synthetic_size}{knob}-s{self.seed}"
 
 
 def table_cells(config: AblationConfig) -> dict[str, list[list[CellSpec]]]:
     """The rows of each table ("sources", "scale", "knobs"), each row its cells, one per seed."""
     matrix, size = config.matrix, config.synthetic_size
 
-    def row(source: str, fraction: float | None, synthetic_size: int | None, knob: str | None = None) -> list[CellSpec]:
+    def row(source: str, fraction: float | None, synthetic_size: int | None,
+            knob: str | None = None) -> list[CellSpec]:
         return [CellSpec(source=source, seed=seed,
                          real_fraction=None if source == "synthetic_only" else fraction,
                          synthetic_size=None if source == "real_only" else synthetic_size,
@@ -147,11 +151,11 @@ class Planner:
         return renders_for_training(size, float(base["data"]["val_fraction"]))
 
     def _synthetic_source(self, knob: str | None, n: int, weight: float) -> dict:
-        return {"kind": "native", "root": f"<synthetic {knob or 'all-knobs'} first{n}>", "weight": weight,
+        return {"kind": "native", "root": synthetic_placeholder(knob, n), "weight": weight,
                 "name": SYNTHETIC_NAME, "make": None, "depth_from_planes": None}
 
     def _real_source(self, weight: float) -> dict:
-        return {"kind": "gs3d", "root": "<target>", "weight": weight, "name": REAL_NAME, "make": None,
+        return {"kind": "gs3d", "root": TARGET_PLACEHOLDER, "weight": weight, "name": REAL_NAME, "make": None,
                 "depth_from_planes": None}
 
     # -- configs (data roots are placeholders until `resolve_roots`)
@@ -173,7 +177,8 @@ class Planner:
         sources = [self._real_source(1.0)]
         if cell.source == "mixed":
             n = self.synthetic_runs(cell.synthetic_size, data)
-            sources = [self._synthetic_source(cell.knob, n, cell.mix_ratio), self._real_source(1.0 - cell.mix_ratio)]
+            sources = [self._synthetic_source(cell.knob, n, cell.mix_ratio),
+                       self._real_source(1.0 - cell.mix_ratio)]
             data["data"]["native_test_fraction"] = 0.0
             # Select and schedule on the target's validation split, not on the renders'.
             for section, key in (("train", "select_metric"), ("scheduler", "monitor")):
@@ -198,13 +203,11 @@ class Planner:
                 node = node.get(key, {})
             node.pop(path[-1], None)
         for source in plain["data"]["sources"]:
-            root = source["root"]
-            if root == "<target>":
+            if source["root"] == TARGET_PLACEHOLDER:
                 source["root"] = {"target": self.target_identity}
             else:
-                knob_text, first = root[len("<synthetic "):-1].split(" ")
-                knob = None if knob_text == "all-knobs" else knob_text
-                source["root"] = {"synthetic": short_hash(self.synthetic_identity(knob)), "runs": first}
+                knob, n = parse_synthetic_placeholder(source["root"])
+                source["root"] = {"synthetic": short_hash(self.synthetic_identity(knob)), "runs": n}
         return plain
 
     def pretrain_id(self, job: PretrainSpec) -> str:
@@ -231,17 +234,25 @@ class Planner:
         return f"{label}-{short_hash(self.cell_identity(cell, with_seed=False))}"
 
 
+def synthetic_placeholder(knob: str | None, n: int) -> str:
+    """The data root of a synthetic source before its render exists: `<synthetic KNOB first N>`."""
+    return f"<synthetic {knob or ALL_KNOBS} first{n}>"
+
+
+def parse_synthetic_placeholder(root: str) -> tuple[str | None, int]:
+    """(knob switched off or None, run length) of a `synthetic_placeholder`."""
+    knob, first = root[len("<synthetic "):-1].split(" ")
+    return (None if knob == ALL_KNOBS else knob), int(first[len("first"):])
+
+
 def resolve_roots(train: dict, target: Path, synthetic_root) -> dict:
     """A copy of `train` with placeholder roots replaced by folders (`synthetic_root(knob, n)`)."""
     resolved = copy.deepcopy(train)
     for source in resolved["data"]["sources"]:
-        root = source["root"]
-        if root == "<target>":
+        if source["root"] == TARGET_PLACEHOLDER:
             source["root"] = str(target)
-        elif root.startswith("<synthetic "):
-            knob_text, first = root[len("<synthetic "):-1].split(" ")
-            knob = None if knob_text == "all-knobs" else knob_text
-            source["root"] = str(synthetic_root(knob, int(first[len("first"):])))
+        elif source["root"].startswith("<synthetic "):
+            source["root"] = str(synthetic_root(*parse_synthetic_placeholder(source["root"])))
     return resolved
 
 

@@ -130,7 +130,8 @@ class MatrixSection:
     """Shares of the real training split (nested subsets of whole sequences, data.real_fraction)."""
     synthetic_sizes: list[int] = field(default_factory=list)
     """Training images of the synthetic scale rows (empty: no scale study)."""
-    scale_sources: list[SyntheticSource] = field(default_factory=lambda: ["synthetic_only", "pretrain_finetune"])
+    scale_sources: list[SyntheticSource] = field(
+        default_factory=lambda: ["synthetic_only", "pretrain_finetune"])
     """Sources of the scale rows."""
     scale_real_fraction: float | None = None
     """Real fraction of the scale rows that use real data (default: the smallest real fraction)."""
@@ -156,8 +157,8 @@ class MatrixSection:
             raise ValueError("sources is empty: name at least one of " + ", ".join(SOURCES))
         if not self.seeds:
             raise ValueError("seeds is empty: name at least one training seed")
-        fractions = list(self.real_fractions) + [f for f in (self.scale_real_fraction, self.knob_real_fraction)
-                                                 if f is not None]
+        extra = (self.scale_real_fraction, self.knob_real_fraction)
+        fractions = list(self.real_fractions) + [f for f in extra if f is not None]
         if any(not 0.0 < f <= 1.0 for f in fractions):
             raise ValueError(f"real fractions must be in (0, 1], got {fractions}")
         if any(size < 1 for size in self.synthetic_sizes):

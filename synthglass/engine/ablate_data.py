@@ -54,7 +54,8 @@ def _merge(base: dict, changes: dict) -> dict:
 
 def _is_choice(value: dict) -> bool:
     """A categorical {option: weight} map (replaced whole, not merged key by key)."""
-    return bool(value) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value.values())
+    numbers = (isinstance(v, (int, float)) and not isinstance(v, bool) for v in value.values())
+    return bool(value) and all(numbers)
 
 
 def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None) -> dict:
@@ -90,9 +91,10 @@ def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSe
 
     if out.is_dir() and set(range(n)) <= set(native.list_samples(out)):
         return
-    settings = RenderSettings(width=render.width, height=render.height, spp=render.spp, max_depth=render.max_depth)
-    job = RenderJob(scene_file=family_file, out=out, n=n, seed=seed, settings=settings, variant=render.variant,
-                    workers=render.workers, progress=False)
+    settings = RenderSettings(width=render.width, height=render.height, spp=render.spp,
+                              max_depth=render.max_depth)
+    job = RenderJob(scene_file=family_file, out=out, n=n, seed=seed, settings=settings,
+                    variant=render.variant, workers=render.workers, progress=False)
     if run_job(job) != 0:
         raise RenderFailed(f"rendering {n} samples of {family_file} into {out} left failures (see its "
                            "failures-*.jsonl); rerun the study to retry them")
@@ -132,7 +134,8 @@ class SyntheticSets:
     def identity(self, knob: str | None) -> dict:
         """What decides the pixels and labels of the pool: the family, seed and render settings."""
         _, data = self.family(knob)
-        return {"family": data, "seed": self.config.synthetic.seed, "render": self.config.synthetic.render.identity()}
+        synthetic = self.config.synthetic
+        return {"family": data, "seed": synthetic.seed, "render": synthetic.render.identity()}
 
     def pool_folder(self, knob: str | None) -> Path:
         stem, _ = self.family(knob)
@@ -186,8 +189,9 @@ def proxy_identity(config: AblationConfig) -> dict:
             "render": proxy.render.identity()}
 
 
-def target_root(config: AblationConfig, cache: Path, origin: str) -> Path:
-    """The GS3D root every cell is evaluated on, built first when it is a missing proxy target.
+def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = True) -> Path:
+    """The GS3D root every cell is evaluated on, built first when it is a missing proxy target
+    (unless `build` is False: then only its path).
 
     UserError naming `real.root` and the config file when the real dataset is not there."""
     if config.real.root is not None:
@@ -196,22 +200,25 @@ def target_root(config: AblationConfig, cache: Path, origin: str) -> Path:
         root = cache / f"proxy_target-{short_hash(proxy_identity(config))}" / "gs3d"
     else:
         raise UserError(f"{origin}: real.root is null and there is no proxy_target section to build one")
+    if not build:
+        return root
     record = root / PROXY_RECORD
     if config.is_proxy and config.proxy_target is not None:
         identity = proxy_identity(config)
         if record.is_file():
             saved = json.loads(record.read_text(encoding="utf-8"))
             if saved.get("identity_sha") != short_hash(identity):
-                raise UserError(f"{origin}: real.root = {str(root)!r} holds a proxy target built from another "
-                                "proxy_target section: delete it or point real.root elsewhere")
+                raise UserError(f"{origin}: real.root = {str(root)!r} holds a proxy target built from "
+                                "another proxy_target section: delete it or point real.root elsewhere")
             return root
         if root.exists() and any(root.iterdir()):
-            raise UserError(f"{origin}: real.root = {str(root)!r} is not empty and is no proxy target of this "
-                            "config: point real.root elsewhere")
+            raise UserError(f"{origin}: real.root = {str(root)!r} is not empty and is no proxy target of "
+                            "this config: point real.root elsewhere")
         build_proxy_target(config, cache, root, identity)
         return root
     if not (root / "train").is_dir() or not (root / "test").is_dir():
-        what = "the proxy target domain" if config.is_proxy else "the real dataset (GS3D layout, docs/CONVENTIONS.md)"
+        what = ("the proxy target domain" if config.is_proxy
+                else "the real dataset (GS3D layout, docs/CONVENTIONS.md)")
         state = "does not exist" if not root.exists() else "has no train/ and test/ folders"
         raise UserError(f"{origin}: real.root = {str(root)!r} {state}: put {what} there, or edit real.root "
                         "in this file")
@@ -247,7 +254,8 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
     record = {"format": PROXY_FORMAT, "label": PROXY_LABEL, "identity_sha": short_hash(identity),
               "identity": identity, "render": str(render), "frames": frames,
               "exported": {split: len(indices) for split, indices in summary.written.items()}}
-    (assembling / PROXY_RECORD).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    text = json.dumps(record, indent=1, sort_keys=True) + "\n"
+    (assembling / PROXY_RECORD).write_text(text, encoding="utf-8")
     shutil.rmtree(staging, ignore_errors=True)
     root.parent.mkdir(parents=True, exist_ok=True)
     if root.exists():

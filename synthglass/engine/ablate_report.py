@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,10 +20,11 @@ METRIC_TITLES = {"iou": "IoU", "f1": "F1", "fbeta": "max F_beta", "seg_mae": "MA
                  "abs_rel": "Abs. Rel.", "depth_mae": "MAE (depth)", "rmse": "RMSE", "delta1": "δ1",
                  "delta2": "δ2", "delta3": "δ3"}
 SOURCE_TITLES = {"real_only": "real only", "synthetic_only": "synthetic only (zero-shot)",
-                 "pretrain_finetune": "synthetic pretraining + real fine-tuning", "mixed": "synthetic + real mixed"}
-CSV_FIELDS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off", "mix_ratio", "seed",
-              "target", "status", "error", "train_steps", "train_seconds", "pretrain_seconds", "eval_seconds",
-              "test_images", "checkpoint", "config")
+                 "pretrain_finetune": "synthetic pretraining + real fine-tuning",
+                 "mixed": "synthetic + real mixed"}
+CSV_FIELDS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off", "mix_ratio",
+              "seed", "target", "status", "error", "train_steps", "train_seconds", "pretrain_seconds",
+              "eval_seconds", "test_images", "checkpoint", "config")
 
 
 @dataclass
@@ -60,16 +62,17 @@ def write_csv(path: Path, rows: list[CellRow], metric_names: list[str], target: 
     writer.writerow(list(CSV_FIELDS) + list(metric_names))
     for row in rows:
         base = {"cell_id": row.cell_id, "group_id": row.group_id, "source": row.source,
-                "real_fraction": row.real_fraction, "synthetic_size": row.synthetic_size, "knob_off": row.knob_off,
-                "mix_ratio": row.mix_ratio, "seed": row.seed, "target": target, "status": row.status,
-                "error": row.error.splitlines()[0] if row.error else "", **row.info}
+                "real_fraction": row.real_fraction, "synthetic_size": row.synthetic_size,
+                "knob_off": row.knob_off, "mix_ratio": row.mix_ratio, "seed": row.seed, "target": target,
+                "status": row.status, "error": row.error.splitlines()[0] if row.error else "", **row.info}
+        finished = row.status == "finished"
         writer.writerow([_text(base.get(name)) for name in CSV_FIELDS]
-                        + [_text(row.metrics.get(name)) if row.status == "finished" else "" for name in metric_names])
+                        + [_text(row.metrics.get(name)) if finished else "" for name in metric_names])
     _write_text(path, buffer.getvalue())
 
 
 def _write_text(path: Path, text: str) -> None:
-    temporary = path.with_name(f".{path.name}.tmp")
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     temporary.write_text(text, encoding="utf-8")
     temporary.replace(path)
 
@@ -113,17 +116,32 @@ def group_rows(rows: list[CellRow]) -> dict[str, Group]:
     for row in rows:
         group = groups.get(row.group_id)
         if group is None:
-            group = groups[row.group_id] = Group(row.group_id, row.source, row.real_fraction, row.synthetic_size,
-                                                 row.knob_off, row.mix_ratio, [])
+            group = groups[row.group_id] = Group(row.group_id, row.source, row.real_fraction,
+                                                 row.synthetic_size, row.knob_off, row.mix_ratio, [])
         group.rows.append(row)
     return groups
 
 
-def contribution(all_on: Group, knob_off: Group, metric: str) -> float:
-    """What a knob buys: the metric with every knob on minus the metric with the knob off, sign
+def contributions(all_on: Group, knob_off: Group, metric: str) -> list[float]:
+    """What a knob buys, per training seed finished in both groups: the metric with every knob on
+    minus the metric with the knob off (the same seed, so seed-to-seed spread cancels), sign
     flipped for lower-is-better metrics, so that positive always means the knob helps."""
-    delta = all_on.mean(metric) - knob_off.mean(metric)
-    return -delta if metric in LOWER_IS_BETTER else delta
+    on = {row.seed: row.metrics.get(metric, math.nan) for row in all_on.finished}
+    off = {row.seed: row.metrics.get(metric, math.nan) for row in knob_off.finished}
+    sign = -1.0 if metric in LOWER_IS_BETTER else 1.0
+    values = [sign * (on[seed] - off[seed]) for seed in sorted(set(on) & set(off))]
+    return [v for v in values if not math.isnan(v)]
+
+
+def contribution(all_on: Group, knob_off: Group, metric: str) -> tuple[float, float]:
+    """(mean, sample standard deviation) over seeds of `contributions`; nan when undefined."""
+    values = contributions(all_on, knob_off, metric)
+    if not values:
+        return math.nan, math.nan
+    mean = sum(values) / len(values)
+    if len(values) < 2:
+        return mean, math.nan
+    return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
 
 
 # ----------------------------------------------------------------------------- tables
@@ -196,7 +214,8 @@ class Study:
     notes: list[str] = field(default_factory=list)
 
 
-def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[str], plots: dict[str, str]) -> str:
+def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[str],
+                    plots: dict[str, str]) -> str:
     """results.md: the title (saying when the target is a proxy), one table per part of the study."""
     lines = [f"# {study.title}", ""]
     if study.is_proxy:
@@ -228,18 +247,23 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
         described = [([g.knob_off or "none (all on)", SOURCE_TITLES.get(g.source, g.source),
                        _fraction_text(g.real_fraction)], g) for _, g, _ in study.knobs]
         lines += [markdown_table(["knob off", "source", "real data"], described, table_metrics), ""]
-        lines += ["What each knob buys (metric with every knob on minus metric with the knob off, sign "
-                  "flipped for ↓ metrics: positive = the knob helps):", ""]
+        lines += ["What each knob buys (metric with every knob on minus metric with the knob off, per "
+                  "training seed, then mean ± standard deviation over seeds; sign flipped for ↓ metrics: "
+                  "positive = the knob helps):", ""]
         header = ["knob", "source"] + [METRIC_TITLES.get(m, m) for m in plot_metrics]
-        lines += ["| " + " | ".join(header) + " |", "| " + " | ".join(["---", "---"] + ["---:"] * len(plot_metrics)) + " |"]
+        rule = ["---", "---"] + ["---:"] * len(plot_metrics)
+        lines += ["| " + " | ".join(header) + " |", "| " + " | ".join(rule) + " |"]
         for source, group, baseline in study.knobs:
             if group.knob_off is None or baseline is None:
                 continue
             values = []
             for metric in plot_metrics:
-                value = contribution(baseline, group, metric)
-                values.append("–" if math.isnan(value) else f"{value:+.{_decimals(metric)}f}")
-            lines.append("| " + " | ".join([group.knob_off, SOURCE_TITLES.get(source, source)] + values) + " |")
+                mean, spread = contribution(baseline, group, metric)
+                places = _decimals(metric)
+                text = "–" if math.isnan(mean) else f"{mean:+.{places}f}"
+                values.append(text if math.isnan(spread) else f"{text} ± {spread:.{places}f}")
+            cells = [group.knob_off, SOURCE_TITLES.get(source, source)] + values
+            lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
         if "knobs" in plots:
             lines += [f"![knob contributions]({plots['knobs']})", ""]
@@ -270,7 +294,8 @@ def _panels(plt, metrics: list[str], title: str):
 
 
 def _label(metric: str) -> str:
-    return f"{METRIC_TITLES.get(metric, metric)} ({'lower' if metric in LOWER_IS_BETTER else 'higher'} is better)"
+    better = "lower" if metric in LOWER_IS_BETTER else "higher"
+    return f"{METRIC_TITLES.get(metric, metric)} ({better} is better)"
 
 
 def _finish(plt, figure, path: Path) -> None:
@@ -309,7 +334,8 @@ def plot_real_fraction(path: Path, groups: list[Group], metrics: list[str], titl
                     axis.axhline(level, linestyle="--", color="grey", label=SOURCE_TITLES[source])
                 continue
             members = sorted(members, key=lambda g: g.real_fraction)
-            _errorbar(axis, [100 * g.real_fraction for g in members], members, metric, SOURCE_TITLES.get(source, source))
+            xs = [100 * g.real_fraction for g in members]
+            _errorbar(axis, xs, members, metric, SOURCE_TITLES.get(source, source))
         axis.set_xlabel("real training data (% of the training split)")
         axis.set_ylabel(_label(metric))
         axis.set_xticks([100 * f for f in fractions])
@@ -329,7 +355,8 @@ def plot_synthetic_size(path: Path, groups: list[Group], metrics: list[str], tit
     for axis, metric in zip(axes, metrics):
         for source in sorted({g.source for g in groups}):
             members = sorted((g for g in groups if g.source == source), key=lambda g: g.synthetic_size)
-            _errorbar(axis, [g.synthetic_size for g in members], members, metric, SOURCE_TITLES.get(source, source))
+            xs = [g.synthetic_size for g in members]
+            _errorbar(axis, xs, members, metric, SOURCE_TITLES.get(source, source))
         if len(sizes) > 1 and sizes[-1] / sizes[0] >= 10:
             axis.set_xscale("log")
         axis.set_xlabel("synthetic training images")
@@ -356,16 +383,16 @@ def plot_knobs(path: Path, pairs: list[tuple[str, Group, Group]], metrics: list[
             for i, knob in enumerate(knobs):
                 for s, group, baseline in pairs:
                     if s == source and group.knob_off == knob:
-                        value = contribution(baseline, group, metric)
-                        spread = [x for x in (group.std(metric), baseline.std(metric)) if not math.isnan(x)]
+                        value, spread = contribution(baseline, group, metric)
                         xs.append(i + (k - (len(sources) - 1) / 2) * width)
                         heights.append(0.0 if math.isnan(value) else value)
-                        errors.append(math.sqrt(sum(x * x for x in spread)) if spread else 0.0)
-            axis.bar(xs, heights, width=width, yerr=errors, capsize=3, label=SOURCE_TITLES.get(source, source))
+                        errors.append(0.0 if math.isnan(spread) else spread)
+            axis.bar(xs, heights, width=width, yerr=errors, capsize=3,
+                     label=SOURCE_TITLES.get(source, source))
         axis.axhline(0.0, color="black", linewidth=0.8)
         axis.set_xticks(range(len(knobs)))
         axis.set_xticklabels(knobs, rotation=30, ha="right", fontsize=8)
-        axis.set_ylabel(f"{METRIC_TITLES.get(metric, metric)} gained by the knob")
+        axis.set_ylabel(f"{METRIC_TITLES.get(metric, metric)} gained by the knob (+ = helps)")
         axis.grid(alpha=0.3, axis="y")
     axes[0].legend(fontsize=7)
     _finish(plt, figure, path)

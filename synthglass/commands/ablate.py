@@ -1,0 +1,68 @@
+"""`synthglass ablate`: the domain-gap study — a matrix of training runs evaluated on one test split."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "ablate"
+HELP = ("run the domain-gap study of a config in train/ (sources, real-data budget, synthetic scale, "
+        "leave-one-out knobs); finished cells are skipped on rerun")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, required=True,
+                        help="study config (YAML), e.g. train/domain_gap.yaml")
+    parser.add_argument("--out", type=Path, default=None, help="study folder (default: runs/<config name>)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a field of the study config (dotted keys, YAML values; repeatable), "
+                             "e.g. --set real.root=/data/gs3d --set 'matrix.seeds=[0, 1, 2]'")
+    parser.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
+                        help="auto: the GPU when CUDA is available, else CPU")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch CPU threads (default: the training config's)")
+    parser.add_argument("--prepare", action="store_true",
+                        help="only render and export the data the cells need (then start --shard jobs)")
+    parser.add_argument("--shard", default="0/1",
+                        help="run only shard i of K (i/K) of the cells, e.g. one per GPU after --prepare; "
+                             "cells that share a pretraining run in the same shard")
+    parser.add_argument("--report-only", action="store_true",
+                        help="run nothing: rewrite results.csv, results.md and the plots from the "
+                             "finished cells")
+    parser.add_argument("--print-config", action="store_true",
+                        help="print the resolved study config and exit")
+
+
+def run(args: argparse.Namespace) -> int:
+    import yaml
+
+    from synthglass.engine import ablate
+    from synthglass.engine.ablate_config import config_to_dict, load_config
+    from synthglass.errors import UserError
+
+    if args.threads is not None and args.threads < 1:
+        raise UserError(f"--threads must be >= 1, got {args.threads}")
+    config = load_config(args.config, args.overrides)
+    if args.print_config:
+        print(yaml.safe_dump(config_to_dict(config), sort_keys=False), end="")
+        return 0
+    from synthglass.generate import Shard
+
+    shard = Shard.parse(args.shard)
+    if sum((args.prepare, args.report_only)) > 1:
+        raise UserError("--prepare and --report-only exclude each other")
+    out = args.out if args.out is not None else Path("runs") / args.config.stem
+    study = ablate.Study(config, out, str(args.config), device=args.device, threads=args.threads,
+                         shard=(shard.index, shard.count), build=not args.report_only)
+    if args.report_only:
+        outputs = study.write_outputs()
+        print("wrote " + ", ".join(outputs.values()))
+        return 0
+    if args.prepare:
+        folders = study.prepare()
+        print(f"ready: the target {study.target} and {len(folders)} synthetic set(s) under {study.cache}")
+        return 0
+    summary = study.run()
+    print(f"{len(summary.finished)} cells finished, {len(summary.skipped)} skipped (finished earlier), "
+          f"{len(summary.failed)} failed; wrote " + ", ".join(summary.outputs.values()))
+    return 1 if summary.failed else 0

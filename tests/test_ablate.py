@@ -1,0 +1,382 @@
+"""The domain-gap study: config, cell expansion and ids, tables and plots from made-up metrics, and
+the smoke matrix end to end (proxy target rendered and exported, pretraining shared, fine-tuning
+at two real fractions, rerun skips finished cells, a failing cell is recorded and the rest run)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from PIL import Image
+
+from synthglass.cli import main
+from synthglass.engine import ablate, ablate_cells, ablate_data, ablate_report
+from synthglass.engine.ablate_config import PROXY_LABEL, load_config
+from synthglass.engine.evaluate import METRIC_NAMES
+from synthglass.errors import UserError
+from synthglass.formats import gs3d
+from synthglass.formats.splits import index_split
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "train" / "domain_gap_smoke.yaml"
+FULL = ROOT / "train" / "domain_gap.yaml"
+pytestmark = pytest.mark.filterwarnings("ignore:no backbone weights given", "ignore:.*tensorboard.*")
+
+
+# ----------------------------------------------------------------------------- config and cells
+
+
+def test_config_errors_name_the_file_and_the_key(tmp_path):
+    bad = tmp_path / "study.yaml"
+    bad.write_text(yaml.safe_dump({"matrix": {"sources": ["real_only"], "colour": 1}}))
+    with pytest.raises(UserError, match=r"study\.yaml: unknown key matrix\.colour"):
+        load_config(bad)
+    bad.write_text(yaml.safe_dump({"matrix": {"sources": ["real_first"]}}))
+    with pytest.raises(UserError, match=r"matrix\.sources\.0 = 'real_first'"):
+        load_config(bad)
+    with pytest.raises(UserError, match=r"matrix\.knobs"):
+        load_config(SMOKE, ["matrix.knobs=[no_such_knob]"])
+    with pytest.raises(UserError, match=r"mix_ratio = 1\.5"):
+        load_config(SMOKE, ["matrix.mix_ratio=1.5"])
+
+
+def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):
+    out = tmp_path / "study"
+    code = main(["ablate", "--config", str(FULL), "--out", str(out),
+                 "--set", f"real.root={tmp_path / 'nowhere'}"])
+    message = capsys.readouterr().err
+    assert code == 2
+    assert "real.root" in message and "domain_gap.yaml" in message and "does not exist" in message
+    assert not (out / "cells").exists()
+
+
+def full_planner(config):
+    sets = ablate_data.SyntheticSets(config, Path("/nonexistent-cache"))
+    return ablate_cells.Planner(config, "test", {"root": config.real.root}, sets.identity)
+
+
+def test_full_matrix_expands_to_the_expected_cells():
+    from synthglass.config import KNOBS
+
+    config = load_config(FULL)
+    cells = ablate_cells.expand_cells(config)
+    seeds, fractions, knobs = 3, 4, len(KNOBS)
+    # Sources: real_only, pretrain_finetune and mixed at every fraction, synthetic_only once.
+    sources = 3 * fractions + 1
+    # Scale rows at sizes 2000, 5000, 20000 for synthetic_only and pretrain_finetune at 10 %: the
+    # 20000 rows are source rows already (synthetic.size = 20000, 10 % is a real fraction).
+    scale = 2 * 2
+    # Knob rows: the all-on baseline is the synthetic_only source row; one row per knob.
+    assert len(cells) == seeds * (sources + scale + knobs)
+    assert len(set(cells)) == len(cells)
+    assert {cell.knob for cell in cells} == {None, *KNOBS}
+    planner = full_planner(config)
+    ids = [planner.cell_id(cell) for cell in cells]
+    assert len(set(ids)) == len(ids)
+    groups = {planner.group_id(cell) for cell in cells}
+    assert len(groups) == len(cells) // seeds
+    jobs = {planner.pretrain_id(job) for job in map(ablate_cells.pretrain_of, cells) if job}
+    assert len(jobs) == seeds * (3 + knobs)  # one pretraining per (size, knob off, seed)
+
+
+def test_cell_ids_are_stable_and_follow_what_changes_results():
+    config = load_config(FULL)
+    cell = ablate_cells.CellSpec("pretrain_finetune", seed=0, real_fraction=0.25, synthetic_size=20000)
+    first = full_planner(config).cell_id(cell)
+    assert first == full_planner(load_config(FULL)).cell_id(cell)
+    assert first.startswith("pretrain_finetune-n20000-f0.25-s0-")
+    # How a run runs (threads, progress bars, loader processes) does not change the id ...
+    run_only = load_config(FULL, ["set=[train.threads=7, data.num_workers=1]"])
+    assert full_planner(run_only).cell_id(cell) == first
+    # ... what it computes does: the fine-tuning rate, the pretraining schedule, the renders.
+    for change in ("finetune.set=[optim.lr=1.0e-4]", "pretrain.set=[train.epochs=3]",
+                   "synthetic.render.spp=16", "synthetic.seed=5"):
+        assert full_planner(load_config(FULL, [change])).cell_id(cell) != first, change
+    real_only = ablate_cells.CellSpec("real_only", seed=0, real_fraction=0.25)
+    assert full_planner(load_config(FULL, ["synthetic.seed=5"])).cell_id(real_only) == \
+        full_planner(config).cell_id(real_only)
+
+
+def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
+    config = load_config(FULL, ["matrix.mix_ratio=0.25"])
+    cell = ablate_cells.CellSpec("mixed", seed=1, real_fraction=0.5, synthetic_size=2000, mix_ratio=0.25)
+    train = full_planner(config).cell_config(cell)
+    weights = {source["name"]: source["weight"] for source in train["data"]["sources"]}
+    assert weights == {"synthetic": 0.25, "real": 0.75}
+    assert train["train"]["select_metric"] == "val/real/loss"
+    assert train["data"]["real_fraction"] == 0.5 and train["train"]["seed"] == 1
+
+
+def test_renders_for_training_counts_the_split():
+    for size, val_fraction in ((1, 0.1), (6, 0.25), (40, 0.1), (7, 0.0)):
+        n = ablate_data.renders_for_training(size, val_fraction)
+        splits = [index_split(i, 0.0, val_fraction) for i in range(n)]
+        assert splits.count("train") >= size
+        assert splits[:-1].count("train") < size or (val_fraction > 0 and "val" not in splits[:-1])
+        assert val_fraction == 0 or "val" in splits
+
+
+# ----------------------------------------------------------------------------- tables and plots
+
+
+BUDGET_GROUPS = ("real_only-0.5", "real_only-1.0", "pretrain_finetune-0.5", "pretrain_finetune-1.0")
+
+
+def fake_rows() -> list[ablate_report.CellRow]:
+    """Two sources x two fractions x two seeds, a failed seed, and a knob pair, with metrics made
+    up so that the best of every column is known: real_only at 100 % for IoU, delta1 and abs_rel."""
+    rows = []
+    values = {("real_only", 0.5): (0.60, 0.30, 0.50), ("real_only", 1.0): (0.80, 0.10, 0.90),
+              ("pretrain_finetune", 0.5): (0.70, 0.20, 0.70), ("pretrain_finetune", 1.0): (0.75, 0.15, 0.80)}
+    for (source, fraction), (iou, abs_rel, delta1) in values.items():
+        for seed, shift in ((0, -0.01), (1, 0.01)):
+            metrics = {name: 0.5 for name in METRIC_NAMES}
+            metrics.update(iou=iou + shift, abs_rel=abs_rel + shift, delta1=delta1 + shift, ber=10 * abs_rel)
+            rows.append(ablate_report.CellRow(f"{source}-{fraction}-{seed}", f"{source}-{fraction}", source,
+                                              seed, real_fraction=fraction, status="finished",
+                                              metrics=metrics))
+    rows.append(ablate_report.CellRow("mixed-0.5-0", "mixed-0.5", "mixed", 0, real_fraction=0.5,
+                                      status="failed", error="UserError: something broke"))
+    for knob, iou in ((None, 0.5), ("lighting", 0.4)):
+        metrics = {name: 0.5 for name in METRIC_NAMES}
+        metrics.update(iou=iou, abs_rel=0.3 if knob else 0.2)
+        rows.append(ablate_report.CellRow(f"so-{knob}", f"so-{knob}", "synthetic_only", 0, synthetic_size=10,
+                                          knob_off=knob, status="finished", metrics=metrics))
+    return rows
+
+
+def table_lines(markdown: str, heading: str) -> list[list[str]]:
+    block = markdown.split(heading, 1)[1].split("\n\n")[1]
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in block.splitlines()]
+
+
+def test_markdown_mean_spread_and_bold_best():
+    groups = ablate_report.group_rows(fake_rows())
+    table = [groups[g] for g in (*BUDGET_GROUPS, "mixed-0.5")]
+    study = ablate_report.Study("Study", "real data", False, sources=table)
+    metrics = ["iou", "abs_rel", "delta1", "ber"]
+    text = ablate_report.render_markdown(study, metrics, metrics, {})
+    lines = table_lines(text, "## Training sources and real-data budget")
+    header, rows = lines[0], lines[2:]
+    assert len(rows) == 5
+    spread = float(np.std([0.79, 0.81], ddof=1))
+    column = header.index("IoU ↑")
+    assert rows[1][column] == f"**0.800 ± {spread:.3f}**"
+    assert rows[0][column] == f"0.600 ± {spread:.3f}"
+    assert rows[1][header.index("Abs. Rel. ↓")] == f"**0.100 ± {spread:.3f}**"  # lower is better
+    assert rows[1][header.index("BER ↓")].startswith("**1.00 ± ")  # percent, two decimals
+    for name in ("IoU ↑", "Abs. Rel. ↓", "δ1 ↑", "BER ↓"):
+        assert sum(row[header.index(name)].startswith("**") for row in rows) == 1, name
+    assert rows[4][header.index("seeds")] == "0 of 1 (failed)" and rows[4][column] == "–"
+
+
+def test_knob_contribution_sign_and_pairing():
+    groups = ablate_report.group_rows(fake_rows())
+    on, off = groups["so-None"], groups["so-lighting"]
+    assert ablate_report.contribution(on, off, "iou")[0] == pytest.approx(0.1)      # 0.5 - 0.4
+    assert ablate_report.contribution(on, off, "abs_rel")[0] == pytest.approx(0.1)  # the error grew by 0.1
+    # Seeds pair up: seed 0 gains 0.10, seed 1 gains 0.30, seed 2 has no knob-off run.
+    def group(knob, ious):
+        rows = [ablate_report.CellRow(f"{knob}{seed}", str(knob), "synthetic_only", seed, knob_off=knob,
+                                      status="finished", metrics={"iou": iou}) for seed, iou in ious.items()]
+        return ablate_report.group_rows(rows)[str(knob)]
+    on, off = group(None, {0: 0.5, 1: 0.9, 2: 0.7}), group("camera", {0: 0.4, 1: 0.6})
+    mean, spread = ablate_report.contribution(on, off, "iou")
+    assert mean == pytest.approx(0.2) and spread == pytest.approx(float(np.std([0.1, 0.3], ddof=1)))
+
+
+def test_csv_holds_every_cell_and_metric(tmp_path):
+    rows = fake_rows()
+    path = tmp_path / "results.csv"
+    ablate_report.write_csv(path, rows, list(METRIC_NAMES), PROXY_LABEL)
+    with open(path, newline="") as handle:
+        read = list(csv.DictReader(handle))
+    assert len(read) == len(rows)
+    assert all(name in read[0] for name in METRIC_NAMES)
+    assert {r["target"] for r in read} == {PROXY_LABEL}
+    failed = [r for r in read if r["status"] == "failed"]
+    assert len(failed) == 1 and failed[0]["iou"] == "" and "something broke" in failed[0]["error"]
+    assert float(read[0]["iou"]) == pytest.approx(0.59)
+
+
+def assert_png(path: Path) -> None:
+    assert path.is_file() and path.stat().st_size > 5000
+    image = np.asarray(Image.open(path).convert("RGB"))
+    assert image.shape[0] > 200 and image.shape[1] > 400
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 50  # lines, text and markers, not a blank
+
+
+def test_plots_from_made_up_metrics(tmp_path):
+    groups = ablate_report.group_rows(fake_rows())
+    sources = [groups[g] for g in BUDGET_GROUPS]
+    metrics = ["iou", "delta1", "abs_rel"]
+    assert ablate_report.plot_real_fraction(tmp_path / "f.png", sources, metrics, "fractions")
+    assert ablate_report.plot_synthetic_size(tmp_path / "s.png", [groups["so-None"]], metrics, "sizes")
+    pairs = [("synthetic_only", groups["so-lighting"], groups["so-None"])]
+    assert ablate_report.plot_knobs(tmp_path / "k.png", pairs, metrics, "knobs")
+    for name in ("f.png", "s.png", "k.png"):
+        assert_png(tmp_path / name)
+    nothing = [groups["mixed-0.5"]]
+    assert not ablate_report.plot_real_fraction(tmp_path / "none.png", nothing, metrics, "nothing")
+    assert not (tmp_path / "none.png").exists()
+
+
+# ----------------------------------------------------------------------------- end to end
+
+
+def quiet(message: str) -> None:
+    """Log sink of the study (the lines go to a list the tests read)."""
+    LOG.append(message)
+
+
+LOG: list[str] = []
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    """The smoke matrix run once: real_only and pretrain_finetune at 50 % and 100 % of the proxy's
+    real training split, one seed."""
+    out = tmp_path_factory.mktemp("study") / "smoke"
+    config = load_config(SMOKE)
+    summary = ablate.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    return out, config, summary
+
+
+def read_results(out: Path) -> list[dict]:
+    with open(out / "results.csv", newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_smoke_matrix_produces_all_outputs(smoke):
+    out, config, summary = smoke
+    assert not summary.failed, (out / "cells").glob("*/error.txt")
+    rows = read_results(out)
+    expected = len(config.matrix.sources) * len(config.matrix.real_fractions) * len(config.matrix.seeds)
+    assert len(rows) == expected == len(summary.finished)
+    for row in rows:
+        assert row["status"] == "finished" and row["target"] == PROXY_LABEL
+        for name in METRIC_NAMES:
+            assert math.isfinite(float(row[name])), (row["cell_id"], name)
+        assert 0.0 <= float(row["iou"]) <= 1.0 and 0.0 <= float(row["ber"]) <= 100.0
+    assert {(r["source"], float(r["real_fraction"])) for r in rows} == {
+        (s, f) for s in config.matrix.sources for f in config.matrix.real_fractions}
+    text = (out / "results.md").read_text()
+    assert PROXY_LABEL in text.splitlines()[0]
+    lines = table_lines(text, "## Training sources and real-data budget")
+    header, table = lines[0], lines[2:]
+    assert len(table) == len(rows)
+    for name in config.report.table_metrics:
+        title = ablate_report.METRIC_TITLES[name] + " "
+        column = header.index(next(h for h in header if h.startswith(title)))
+        assert any(row[column].startswith("**") for row in table), name
+    assert_png(out / "plot_real_fraction.png")
+
+
+def test_smoke_cells_share_the_test_split_and_one_pretraining(smoke):
+    out, config, _ = smoke
+    target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
+    test_frames = len(gs3d.list_frames(target, "test"))
+    assert test_frames >= 2 and (target / ablate_data.PROXY_RECORD).is_file()
+    jobs = set()
+    for folder in (out / "cells").iterdir():
+        record = read_json(folder / "metrics.json")
+        assert record["eval"]["split"] == "test" and Path(record["eval"]["data"]) == target
+        assert record["eval"]["overall"]["images"] == test_frames
+        cell = read_json(folder / "cell.json")
+        if cell["pretrain"] is not None:
+            jobs.add(cell["pretrain"]["job_id"])
+    assert len(jobs) == 1  # both fine-tuning fractions start from the same pretraining
+    assert [p.name for p in (out / "cache" / "pretrain").iterdir()] == list(jobs)
+
+
+def test_smoke_real_fraction_subsets_whole_sequences(smoke):
+    out, _, _ = smoke
+    members = {}
+    for folder in (out / "cells").glob("real_only-*"):
+        fraction = read_json(folder / "cell.json")["cell"]["real_fraction"]
+        record = read_json(folder / "train" / "splits.json")["sources"][0]
+        members[fraction] = (set(record["train"]), set(record["val"]))
+    (half, half_val), (full, full_val) = members[0.5], members[1.0]
+    assert half < full and half_val == full_val
+    sequences = {name.split("/")[1] for name in full}
+    kept = {name.split("/")[1] for name in half}
+    assert len(kept) == math.ceil(0.5 * len(sequences))
+    assert {name for name in full if name.split("/")[1] in kept} == half  # whole sequences only
+
+
+def read_json(path: Path):
+    import json
+
+    return json.loads(Path(path).read_text())
+
+
+def test_rerun_skips_finished_cells(smoke):
+    out, config, first = smoke
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "cells").glob("*/metrics.json")}
+    LOG.clear()
+    summary = ablate.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    assert summary.finished == [] and summary.failed == []
+    assert sorted(summary.skipped) == sorted(first.finished)
+    assert sum("finished earlier, skipped" in line for line in LOG) == len(stamps)
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    # A cell without metrics.json is evaluated again, from its finished run: not retrained.
+    metrics = sorted(stamps)[0]
+    best = metrics.parent / "train" / "best.pt"
+    best_stamp = best.stat().st_mtime_ns
+    metrics.unlink()
+    summary = ablate.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    assert summary.finished == [metrics.parent.name] and len(summary.skipped) == len(stamps) - 1
+    assert metrics.is_file() and best.stat().st_mtime_ns == best_stamp
+
+
+def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
+    out, _, _ = smoke
+    missing = tmp_path / "missing_backbone.pth"
+    config = load_config(SMOKE, [
+        f"cache={out / 'cache'}",  # renders and the proxy target come from the smoke study
+        "matrix.sources=[pretrain_finetune, real_only]", "matrix.real_fractions=[1.0]",
+        f"pretrain.set=[model.backbone_weights={missing}]"])
+    study_out = tmp_path / "failing"
+    summary = ablate.run_ablation(config, study_out, origin="failing study", device="cpu", log=quiet)
+    assert len(summary.failed) == 1 and summary.failed[0].startswith("pretrain_finetune-")
+    assert len(summary.finished) == 1 and summary.finished[0].startswith("real_only-")
+    error = (study_out / "cells" / summary.failed[0] / "error.txt").read_text()
+    assert "missing_backbone.pth" in error.splitlines()[0]
+    assert not (study_out / "cells" / summary.failed[0] / "metrics.json").exists()
+    rows = {row["source"]: row for row in read_results(study_out)}
+    assert rows["pretrain_finetune"]["status"] == "failed" and rows["pretrain_finetune"]["iou"] == ""
+    assert "missing_backbone.pth" in rows["pretrain_finetune"]["error"]
+    assert rows["real_only"]["status"] == "finished" and math.isfinite(float(rows["real_only"]["iou"]))
+    text = (study_out / "results.md").read_text()
+    assert "## Failed cells" in text and summary.failed[0] in text
+    assert os.path.exists(study_out / "plot_real_fraction.png")
+
+
+def test_shards_partition_the_cells_and_keep_pretrainings_together(smoke):
+    out, config, _ = smoke
+    studies = [ablate.Study(config, out, str(SMOKE), device="cpu", log=quiet, shard=(i, 3)) for i in range(3)]
+    shard_of = {cell: studies[0].shard_of(cell) for cell in studies[0].cells}
+    assert all(study.shard_of(cell) == shard_of[cell] for study in studies for cell in study.cells)
+    by_job = {}
+    for cell, shard in shard_of.items():
+        job = ablate_cells.pretrain_of(cell)
+        if job is not None:
+            by_job.setdefault(job, set()).add(shard)
+    assert by_job and all(len(shards) == 1 for shards in by_job.values())
+    folders = studies[0].prepare()  # everything is rendered already: returns the cached sets
+    assert len(folders) == 1 and (folders[0] / ".complete").is_file()
+    samples = [p for p in folders[0].iterdir() if p.is_dir()]
+    assert samples and all(p.name.isdigit() for p in samples)
+
+
+def test_report_only_rewrites_the_outputs(smoke, capsys):
+    out, _, _ = smoke
+    (out / "results.md").unlink()
+    assert main(["ablate", "--config", str(SMOKE), "--out", str(out), "--report-only"]) == 0
+    assert (out / "results.md").is_file() and "wrote" in capsys.readouterr().out
+    assert [row["status"] for row in read_results(out)] == ["finished"] * 4
