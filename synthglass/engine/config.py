@@ -289,20 +289,7 @@ def config_to_dict(config: TrainConfig) -> dict:
 
 def load_config(path: Path | str, overrides: list[str] = ()) -> TrainConfig:
     """Read a YAML config and apply `--set` overrides in order. Raises UserError."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"config file not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise UserError(f"{path}: not valid YAML ({str(error).splitlines()[0]})") from None
-    data = {} if data is None else data
-    config_from_dict(data, str(path))  # the file alone must be valid: errors name the file
-    for text in overrides:
-        keys, value = typed.parse_override(text)
-        typed.apply_override(data, TrainConfig, keys, value, f"--set {text}")
-        config_from_dict(data, f"--set {text}")
-    return config_from_dict(data, str(path))
+    return typed.load_yaml_config(path, TrainConfig, config_from_dict, overrides)
 
 
 def dump_config(config: TrainConfig) -> str:

@@ -223,3 +223,28 @@ def _default_plain(field: dataclasses.Field):
     if field.default is not dataclasses.MISSING and field.default is not None:
         return to_plain(field.default)
     return {}
+
+
+def load_yaml_config(path, cls, from_dict, overrides=()):
+    """Read a YAML config of dataclass `cls` (yaml.safe_load), then apply `--set` overrides in order.
+
+    `from_dict(data, origin)` builds and checks the config; the file alone must be valid (its
+    errors name the file), then each override is checked as it is applied (errors name it).
+    Raises UserError.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"config file not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as error:
+        raise UserError(f"{path}: not valid YAML ({str(error).splitlines()[0]})") from None
+    data = {} if data is None else data
+    from_dict(data, str(path))
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, cls, keys, value, f"--set {text}")
+        from_dict(data, f"--set {text}")
+    return from_dict(data, str(path))
