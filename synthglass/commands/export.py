@@ -7,16 +7,19 @@ import sys
 from pathlib import Path
 
 
+def _progress(args: argparse.Namespace, unit: str):
+    """A tqdm wrapper for an iterable, or None with --no-progress."""
+    if args.no_progress:
+        return None
+    from tqdm import tqdm
+
+    return lambda items: tqdm(items, desc="export", unit=unit, file=sys.stderr)
+
+
 def _export_gs3d(args: argparse.Namespace) -> int:
     from synthglass.formats.export_gs3d import export_run
 
-    progress = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        def progress(items):
-            return tqdm(items, desc="export", unit="frame", file=sys.stderr)
-
+    progress = _progress(args, "frame")
     summary = export_run(args.run, args.out, test_fraction=args.test_fraction, skip_bad=args.skip_bad,
                          progress=progress)
     written = {split: len(indices) for split, indices in summary.written.items()}
@@ -33,11 +36,22 @@ def _export_gs3d(args: argparse.Namespace) -> int:
     return 0
 
 
-# A later layout (e.g. webdataset) adds an entry here.
-EXPORTERS = {"gs3d": _export_gs3d}
+def _export_webdataset(args: argparse.Namespace) -> int:
+    from synthglass.errors import UserError
+    from synthglass.formats.webdataset import export_webdataset
+
+    if args.samples_per_shard < 1:
+        raise UserError(f"--samples-per-shard must be at least 1, got {args.samples_per_shard}")
+    shards = export_webdataset(args.run, args.out, samples_per_shard=args.samples_per_shard,
+                               progress=_progress(args, "shard"))
+    print(f"exported {args.run} to {len(shards)} tar shard(s) in {args.out}")
+    return 0
+
+
+EXPORTERS = {"gs3d": _export_gs3d, "webdataset": _export_webdataset}
 
 NAME = "export"
-HELP = "export a native run in another dataset layout (gs3d: the real dataset's layout)"
+HELP = "export a native run in another layout (gs3d: the real dataset's; webdataset: tar shards)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,6 +62,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(then completed)")
     parser.add_argument("--test-fraction", type=float, default=0.1,
                         help="fraction of frames, chosen by a hash of the index, put in test/ (default 0.1)")
+    parser.add_argument("--samples-per-shard", type=int, default=1000,
+                        help="webdataset: samples per tar shard (default 1000)")
     parser.add_argument("--skip-bad", action="store_true",
                         help="skip unreadable samples (listed, exit status 1) instead of stopping "
                              "at the first")

@@ -15,6 +15,7 @@ from __future__ import annotations
 import gc
 import time
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
@@ -93,8 +94,11 @@ def load_spec(spec: SceneSpec) -> mi.Scene:
 
 def _free() -> None:
     """Collect what the caller's `del` left in reference cycles, so that no Mitsuba object of the
-    scene stays registered: the next scene then gets the same object ids and the same kernels."""
+    scene stays registered: the next scene then gets the same object ids and the same kernels.
+    Scenes of a family differ in their counts of shapes and emitters, so each compiles a kernel;
+    dropping them from the in-memory cache keeps long runs flat (Dr.Jit's disk cache keeps them)."""
     gc.collect()
+    dr.flush_kernel_cache()
 
 
 def render_scene(
