@@ -37,6 +37,9 @@ camera:
   # how far from the centre of the aimed glass the aim point lies, as a fraction of its half width
   # and half height
   aim_extent: [0.0, 0.8]
+  # the optical axis runs along the aimed glass's plane (down a corridor, along a facade) instead of
+  # towards the aim point (probability in [0, 1])
+  along_glass_probability: 0.0
   # least fraction of the image that glass (ignoring occluders) must cover
   min_glass_fraction: 0.03
   # camera draws before falling back to a square-on view
@@ -104,15 +107,55 @@ panes:
   tint_strength: [0.0, 0.08]
   # glass surface roughness; 0 = clear
   roughness: 0.0
+  # an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, else a thin
+  # sheet (probability in [0, 1])
+  slab_probability: 1.0
+  # hue of the tint: float_glass (green to blue-grey), grey or bronze
+  tint_color: {float_glass: 1.0}
+  # an element's glass has a reflective (solar-control) coating (probability in [0, 1])
+  coated_probability: 0.0
+  # reflectance at normal incidence of each face of coated glass (plain glass: 0.04), rendered as
+  # the index of refraction with that Fresnel reflectance
+  coated_reflectance: [0.1, 0.3]
+  # cross-section of frames and mullions: box (a rectangular bar), beaded (a bar plus glazing beads
+  # lapping over the glass edge on both faces), patch (frameless glass held by small plates at its
+  # corners; used where an element allows it)
+  frame_profile: {box: 1.0}
+  # how far a glazing bead laps over the glass
+  bead_width_m: [0.01, 0.025]
+  # a vertical pane carries a frosted band across its width (a separate coplanar pane of rough
+  # glass: same plane, own pane id) (probability in [0, 1])
+  frosted_band_probability: 0.0
+  # height of a frosted band's centre above the floor
+  frosted_band_center_m: [0.9, 1.6]
+  # height of a frosted band
+  frosted_band_height_m: [0.08, 0.5]
+  # roughness of frosted glass
+  frosted_roughness: [0.15, 0.5]
+  # a pane is dirty or smudged: a slight uniform roughness (rough glass passes no direct sunlight in
+  # the renderer: keep it rare on sunlit windows) (probability in [0, 1])
+  dirt_probability: 0.0
+  # roughness of a dirty pane
+  dirt_roughness: [0.003, 0.03]
+  # a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass) (probability
+  # in [0, 1])
+  sticker_probability: 0.0
+  # stickers on a pane that has them
+  sticker_count: [1, 4]
+  # side of a sticker
+  sticker_size_m: [0.05, 0.35]
 
 # lights and exposure
 lighting:
-  # lighting condition
+  # lighting condition: day (sun and sky), overcast (a bright grey sky, no sun) or night (interior
+  # and street lights)
   mode: {day: 0.6, night: 0.4}
   # day sky radiance at the horizon
   sky_radiance: [0.5, 2.0]
   # night sky radiance
   night_sky_radiance: [0.0, 0.03]
+  # overcast sky radiance at the horizon (the zenith is brighter)
+  overcast_sky_radiance: [0.8, 3.0]
   # sun irradiance (day)
   sun_irradiance: [3.0, 10.0]
   # sun elevation above the horizon
@@ -146,7 +189,7 @@ materials:
   floor: {wood: 0.35, tiles: 0.25, carpet: 0.2, concrete: 0.2}
   # wall finish
   walls: {plaster: 0.5, paint: 0.3, brick: 0.2}
-  # frame finish
+  # frame finish: colour = a random painted colour
   frames: {aluminium: 0.4, white: 0.3, black: 0.2, wood: 0.1}
   # brightness of walls and ceiling
   wall_albedo: [0.45, 0.85]
@@ -157,7 +200,8 @@ furniture:
   enabled: true
   # furniture items tried (fewer when the room is full)
   count: [2, 10]
-  # kinds of furniture
+  # kinds of furniture and distractors: bench, bin and car are street objects; crate is a
+  # people-sized box
   kinds: {table: 0.25, chair: 0.1, shelf: 0.15, cabinet: 0.2, person: 0.15, plant: 0.15}
   # an item is placed just in front of glass (probability in [0, 1])
   near_glass_probability: 0.35
@@ -176,3 +220,61 @@ exterior:
   building_distance_m: [10.0, 60.0]
   # building height
   building_height_m: [6.0, 40.0]
+  # trees (a trunk and a crown of boxes) outside
+  trees: 0
+  # distance of a tree from the building
+  tree_distance_m: [4.0, 30.0]
+  # tree height
+  tree_height_m: [4.0, 12.0]
+
+# camera effects on the RGB (labels untouched)
+sensor:
+  # apply sensor effects at all (false: the clean render, byte for byte)
+  enabled: true
+  # darken towards the image corners (cos^4 falloff of the lens)
+  vignetting: true
+  # fraction of light lost in the farthest image corner
+  vignetting_strength: [0.05, 0.3]
+  # Gaussian lens blur (defocus, lens softness)
+  blur: true
+  # a sample is blurred (probability in [0, 1])
+  blur_probability: 0.3
+  # blur standard deviation in pixels of the rendered image
+  blur_sigma_px: [0.3, 1.0]
+  # shot and read noise on the linear image
+  noise: true
+  # shot noise standard deviation at full scale (grows with the square root of the signal)
+  shot_noise: [0.002, 0.01]
+  # read noise standard deviation (the same at every signal level)
+  read_noise: [0.0005, 0.003]
+  # white-balance error: per-channel gains on the linear image
+  white_balance: true
+  # gain of the red channel
+  gain_red: [0.92, 1.08]
+  # gain of the green channel
+  gain_green: 1.0
+  # gain of the blue channel
+  gain_blue: [0.92, 1.08]
+  # JPEG compression artefacts (encode and decode with Pillow)
+  jpeg: true
+  # a sample is JPEG-compressed (probability in [0, 1])
+  jpeg_probability: 0.3
+  # JPEG quality
+  jpeg_quality: [75, 95]
+
+# ablation knobs: switch one randomisation off
+randomize:
+  # random materials and procedural textures (false: plain grey diffuse surfaces by role,
+  # materials.NEUTRAL_GREYS)
+  materials: true
+  # random lighting and exposure (false: day, a clear sky of radiance 1, the sun at 45 deg elevation
+  # from a fixed azimuth, lamps of 4000 K on, exposure metered without jitter)
+  lighting: true
+  # scenery outside (false: no ground, buildings, trees or street furniture beyond the site itself,
+  # and a constant sky)
+  exterior: true
+  # furniture, plants, people and street objects (false: none)
+  distractors: true
+  # random camera poses (false: config.fixed_camera: every range at its midpoint, aimed square on at
+  # a pane's centre from the most probable height band)
+  camera: true

@@ -1,8 +1,10 @@
 """Typed, validated scene-family configurations (`scenes/*.yaml`).
 
 A family file names itself (`family`) and its builder (`builder`, a name in BUILDER_NAMES that
-`synthglass.scene.builders.BUILDERS` implements) and fills sections (`camera`, `room`, `panes`,
-`lighting`, `materials`, `furniture`, `exterior`) whose fields are the frozen dataclasses below.
+`synthglass.scene.builders.BUILDERS` implements) and fills sections whose fields are the frozen
+dataclasses below: the sections every builder reads (COMMON_SECTIONS: camera, panes, lighting,
+materials, furniture, exterior, randomize, sensor) and the builder's layout sections
+(BUILDER_SECTIONS, e.g. `room` or `corridor`); a section the builder does not read is an error.
 Every field carries a docstring (`field.metadata["doc"]`, see `field_docs`), its allowed bounds or
 options, and a default, so a family file lists only what differs. In YAML, a random quantity is a
 `[lo, hi]` list (a scalar means fixed), a categorical choice is an `{option: weight}` map (a single
@@ -12,6 +14,9 @@ mix (`config_to_dict`) holds each member inline under `config`.
 
 New families add a builder name and, where they need them, new section dataclasses (one field in
 FamilyConfig each); existing files stay valid because every field has a default.
+
+Ablations: `with_knob_off(config, knob)` for a knob in KNOBS switches one randomisation off (in
+every member of a mix); `config_to_dict` of the result is the derived family file to render.
 
 Loading uses `yaml.safe_load`; every problem is a `UserError` whose one-line message names the
 file, the key path (e.g. `camera.height_handheld_m`), the value and what is allowed.
@@ -34,8 +39,9 @@ import yaml
 from synthglass.errors import UserError
 
 __all__ = [
-    "BUILDER_NAMES", "Choice", "FamilyConfig", "IntRange", "MixMember", "Range",
-    "config_from_dict", "config_sha256", "config_to_dict", "field_docs", "load_family",
+    "BUILDER_NAMES", "BUILDER_SECTIONS", "Choice", "FamilyConfig", "IntRange", "KNOBS", "MixMember",
+    "Range", "builder_sections", "config_from_dict", "config_sha256", "config_to_dict", "field_docs",
+    "documented_yaml", "fixed_camera", "load_family", "with_knob_off",
 ]
 
 # ----------------------------------------------------------------------------- value types
@@ -111,7 +117,16 @@ REAL_FOV_X_DEG = 2.0 * math.degrees(math.atan(1280 * 4.8e-3 / 2.0 / 6.0))
 REAL_ASPECT = 1280 / 1024
 
 # Builders a family may name; synthglass.scene.builders.BUILDERS implements each of them.
-BUILDER_NAMES = ("room",)
+BUILDER_NAMES = ("room", "corridor", "shopfront", "atrium", "stair", "curtain_wall", "meeting_room",
+                 "layered", "skylight")
+# Sections every builder reads; BUILDER_SECTIONS adds each builder's own layout sections.
+COMMON_SECTIONS = ("camera", "panes", "lighting", "materials", "furniture", "exterior", "randomize",
+                   "sensor")
+BUILDER_SECTIONS = {
+    "room": ("room",), "corridor": ("corridor",), "shopfront": ("shopfront",), "atrium": ("atrium",),
+    "stair": ("stair",), "curtain_wall": ("curtain_wall",), "meeting_room": ("room", "meeting_room"),
+    "layered": ("room", "layered"), "skylight": ("room", "skylight"),
+}
 
 
 # ----------------------------------------------------------------------------- sections
@@ -150,6 +165,9 @@ class CameraConfig:
     aim_extent: Range = knob(
         Range(0.0, 0.8), "how far from the centre of the aimed glass the aim point lies, as a fraction "
         "of its half width and half height", 0.0, 1.0)
+    along_glass_probability: float = _probability(
+        0.0, "the optical axis runs along the aimed glass's plane (down a corridor, along a facade) "
+        "instead of towards the aim point")
     min_glass_fraction: float = knob(
         0.03, "least fraction of the image that glass (ignoring occluders) must cover", 0.0, 1.0)
     max_attempts: int = knob(64, "camera draws before falling back to a square-on view", 1, 100000)
@@ -205,15 +223,51 @@ class PanesConfig:
     tint_strength: Range = knob(
         Range(0.0, 0.08), "how far the transmittance departs from white towards green/blue", 0.0, 1.0)
     roughness: Range = knob(Range(0.0, 0.0), "glass surface roughness; 0 = clear", 0.0, 1.0)
+    slab_probability: float = _probability(
+        1.0, "an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, "
+        "else a thin sheet")
+    tint_color: Choice = knob(
+        Choice.of(float_glass=1.0), "hue of the tint: float_glass (green to blue-grey), grey or bronze",
+        options=("float_glass", "grey", "bronze"))
+    coated_probability: float = _probability(
+        0.0, "an element's glass has a reflective (solar-control) coating")
+    coated_reflectance: Range = knob(
+        Range(0.1, 0.3), "reflectance at normal incidence of each face of coated glass (plain glass: "
+        "0.04), rendered as the index of refraction with that Fresnel reflectance", 0.01, 0.8)
+    frame_profile: Choice = knob(
+        Choice.of(box=1.0), "cross-section of frames and mullions: box (a rectangular bar), beaded "
+        "(a bar plus glazing beads lapping over the glass edge on both faces), patch (frameless "
+        "glass held by small plates at its corners; used where an element allows it)",
+        options=("box", "beaded", "patch"))
+    bead_width_m: Range = knob(Range(0.01, 0.025), "how far a glazing bead laps over the glass", 0.002, 0.2)
+    frosted_band_probability: float = _probability(
+        0.0, "a vertical pane carries a frosted band across its width (a separate coplanar pane of "
+        "rough glass: same plane, own pane id)")
+    frosted_band_center_m: Range = knob(
+        Range(0.9, 1.6), "height of a frosted band's centre above the floor", 0.0, 20.0)
+    frosted_band_height_m: Range = knob(Range(0.08, 0.5), "height of a frosted band", 0.01, 5.0)
+    frosted_roughness: Range = knob(Range(0.15, 0.5), "roughness of frosted glass", 0.01, 1.0)
+    dirt_probability: float = _probability(
+        0.0, "a pane is dirty or smudged: a slight uniform roughness (rough glass passes no direct "
+        "sunlight in the renderer: keep it rare on sunlit windows)")
+    dirt_roughness: Range = knob(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
+    sticker_probability: float = _probability(
+        0.0, "a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass)")
+    sticker_count: IntRange = knob(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
+    sticker_size_m: Range = knob(Range(0.05, 0.35), "side of a sticker", 0.01, 2.0)
 
 
 @dataclass(frozen=True)
 class LightingConfig:
     """Day (sky and sun through windows) or night (ceiling area lights), and the exposure."""
 
-    mode: Choice = knob(Choice.of(day=0.6, night=0.4), "lighting condition", options=("day", "night"))
+    mode: Choice = knob(Choice.of(day=0.6, night=0.4), "lighting condition: day (sun and sky), "
+                        "overcast (a bright grey sky, no sun) or night (interior and street lights)",
+                        options=("day", "overcast", "night"))
     sky_radiance: Range = knob(Range(0.5, 2.0), "day sky radiance at the horizon", 0.0, 1000.0)
     night_sky_radiance: Range = knob(Range(0.0, 0.03), "night sky radiance", 0.0, 1000.0)
+    overcast_sky_radiance: Range = knob(
+        Range(0.8, 3.0), "overcast sky radiance at the horizon (the zenith is brighter)", 0.0, 1000.0)
     sun_irradiance: Range = knob(Range(3.0, 10.0), "sun irradiance (day)", 0.0, 10000.0)
     sun_elevation_deg: Range = knob(Range(10.0, 65.0), "sun elevation above the horizon", 0.0, 90.0)
     sun_through_window_probability: float = _probability(
@@ -240,8 +294,9 @@ class MaterialsConfig:
                          options=("wood", "tiles", "carpet", "concrete"))
     walls: Choice = knob(Choice.of(plaster=0.5, paint=0.3, brick=0.2), "wall finish",
                          options=("plaster", "paint", "brick"))
-    frames: Choice = knob(Choice.of(aluminium=0.4, white=0.3, black=0.2, wood=0.1), "frame finish",
-                          options=("aluminium", "white", "black", "wood"))
+    frames: Choice = knob(Choice.of(aluminium=0.4, white=0.3, black=0.2, wood=0.1),
+                          "frame finish: colour = a random painted colour",
+                          options=("aluminium", "white", "black", "wood", "bronze", "grey", "colour"))
     wall_albedo: Range = knob(Range(0.45, 0.85), "brightness of walls and ceiling", 0.0, 1.0)
 
 
@@ -253,7 +308,9 @@ class FurnitureConfig:
     count: IntRange = knob(IntRange(2, 10), "furniture items tried (fewer when the room is full)", 0, 200)
     kinds: Choice = knob(
         Choice.of(table=0.25, chair=0.1, shelf=0.15, cabinet=0.2, person=0.15, plant=0.15),
-        "kinds of furniture", options=("table", "chair", "shelf", "cabinet", "person", "plant"))
+        "kinds of furniture and distractors: bench, bin and car are street objects; crate is a "
+        "people-sized box", options=("table", "chair", "shelf", "cabinet", "person", "plant", "bench",
+                                     "bin", "car", "crate"))
     near_glass_probability: float = _probability(0.35, "an item is placed just in front of glass")
 
 
@@ -269,6 +326,193 @@ class ExteriorConfig:
     buildings: IntRange = knob(IntRange(3, 12), "buildings around the room", 0, 200)
     building_distance_m: Range = knob(Range(10.0, 60.0), "distance of a building from the room", 1.0, 5000.0)
     building_height_m: Range = knob(Range(6.0, 40.0), "building height", 1.0, 1000.0)
+    trees: IntRange = knob(IntRange(0, 0), "trees (a trunk and a crown of boxes) outside", 0, 200)
+    tree_distance_m: Range = knob(Range(4.0, 30.0), "distance of a tree from the building", 1.0, 5000.0)
+    tree_height_m: Range = knob(Range(4.0, 12.0), "tree height", 1.0, 100.0)
+
+
+@dataclass(frozen=True)
+class RandomizeConfig:
+    """Ablation knobs: each `false` replaces one kind of randomisation by a fixed, neutral choice,
+    drawn from its own random stream, so that the rest of every scene stays the same."""
+
+    materials: bool = knob(
+        True, "random materials and procedural textures (false: plain grey diffuse surfaces by role, "
+        "materials.NEUTRAL_GREYS)")
+    lighting: bool = knob(
+        True, "random lighting and exposure (false: day, a clear sky of radiance 1, the sun at 45 deg "
+        "elevation from a fixed azimuth, lamps of 4000 K on, exposure metered without jitter)")
+    exterior: bool = knob(
+        True, "scenery outside (false: no ground, buildings, trees or street furniture beyond the "
+        "site itself, and a constant sky)")
+    distractors: bool = knob(True, "furniture, plants, people and street objects (false: none)")
+    camera: bool = knob(
+        True, "random camera poses (false: config.fixed_camera: every range at its midpoint, aimed "
+        "square on at a pane's centre from the most probable height band)")
+
+
+@dataclass(frozen=True)
+class CorridorConfig:
+    """A corridor along +z with rooms behind glass partitions on one or both sides."""
+
+    length_m: Range = knob(Range(10.0, 35.0), "corridor length", 4.0, 200.0)
+    width_m: Range = knob(Range(1.8, 3.2), "corridor width", 1.0, 20.0)
+    height_m: Range = knob(Range(2.6, 3.2), "floor to ceiling", 2.0, 20.0)
+    glazed_sides: IntRange = knob(IntRange(1, 2), "sides of the corridor with glazed rooms", 1, 2)
+    room_depth_m: Range = knob(Range(3.0, 5.5), "depth of a room behind the corridor wall", 1.5, 50.0)
+    bay_width_m: Range = knob(Range(2.5, 5.0), "width of one room along the corridor", 1.5, 50.0)
+    glazed_bay_probability: float = _probability(0.8, "a room's corridor wall is glazed")
+    end_doors_probability: float = _probability(0.6, "glass doors close the corridor's far end")
+    window_probability: float = _probability(0.5, "a room has a window in its outer wall")
+
+
+@dataclass(frozen=True)
+class ShopfrontConfig:
+    """A shop or cafe front in a street: facade, shop windows, glass door, the shop behind."""
+
+    shop_width_m: Range = knob(Range(5.0, 12.0), "width of the shop front", 2.0, 100.0)
+    shop_depth_m: Range = knob(Range(4.0, 10.0), "depth of the shop behind its front", 2.0, 100.0)
+    shop_height_m: Range = knob(Range(3.0, 4.5), "floor to ceiling inside the shop", 2.0, 20.0)
+    storeys_above: IntRange = knob(IntRange(0, 4), "storeys of facade above the shop", 0, 50)
+    sidewalk_m: Range = knob(Range(2.5, 6.0), "sidewalk width in front of the facade", 1.0, 50.0)
+    street_width_m: Range = knob(Range(8.0, 20.0), "distance from the facade to the buildings opposite",
+                                 3.0, 200.0)
+    window_columns: IntRange = knob(IntRange(1, 4), "shop-window panes beside the door", 1, 20)
+    double_door_probability: float = _probability(0.5, "the entrance has two door leaves")
+    transom_probability: float = _probability(0.4, "a row of transom lights runs above the shop windows")
+    awning_probability: float = _probability(0.3, "an awning (a box) shades the front")
+    recess_probability: float = _probability(
+        0.4, "the entrance is recessed: the door stands behind the facade between glass side lights")
+    camera_outside_probability: float = _probability(
+        0.65, "the camera stands in the street (else inside the shop, looking out)")
+
+
+@dataclass(frozen=True)
+class AtriumConfig:
+    """A library or atrium hall: levels of walkways around a central void, glass balustrades."""
+
+    levels: IntRange = knob(IntRange(2, 4), "storeys, the ground floor included", 2, 20)
+    level_height_m: Range = knob(Range(3.4, 4.5), "floor to floor", 2.5, 20.0)
+    hall_width_m: Range = knob(Range(14.0, 26.0), "hall extent along x", 6.0, 200.0)
+    hall_depth_m: Range = knob(Range(14.0, 26.0), "hall extent along z", 6.0, 200.0)
+    void_fraction: Range = knob(Range(0.35, 0.6), "void size as a fraction of the hall's width and depth",
+                                0.1, 0.9)
+    slab_thickness_m: Range = knob(Range(0.25, 0.4), "thickness of the walkway slabs", 0.05, 2.0)
+    balustrade_height_m: Range = knob(Range(0.95, 1.15), "height of the glass balustrades", 0.3, 3.0)
+    balustrade_pane_width_m: Range = knob(Range(0.9, 1.6), "width of one balustrade pane", 0.2, 10.0)
+    handrail_probability: float = _probability(0.7, "the balustrades carry a handrail on top")
+    roof_glazing_probability: float = _probability(0.35, "a glass roof covers the void")
+    window_probability: float = _probability(0.5, "the ground floor's outer walls have windows")
+
+
+@dataclass(frozen=True)
+class StairConfig:
+    """An escalator or staircase between two levels with glass balustrades along the incline."""
+
+    kind: Choice = knob(Choice.of(escalator=0.5, staircase=0.5), "what climbs between the levels",
+                        options=("escalator", "staircase"))
+    rise_m: Range = knob(Range(3.6, 5.5), "height of the upper level above the lower", 2.4, 30.0)
+    incline_deg: Range = knob(Range(27.0, 35.0), "slope of the incline", 15.0, 50.0)
+    width_m: Range = knob(Range(1.0, 1.8), "width between the balustrades", 0.5, 5.0)
+    pair_probability: float = _probability(0.5, "two runs side by side (up and down)")
+    tilt_deg: Range = knob(Range(0.0, 12.0), "outward lean of the balustrade glass from vertical", 0.0, 45.0)
+    balustrade_height_m: Range = knob(Range(0.9, 1.1), "height of the glass above the steps", 0.3, 3.0)
+    pane_length_m: Range = knob(Range(1.0, 2.0), "length of one balustrade pane along the incline",
+                                0.2, 10.0)
+    hall_width_m: Range = knob(Range(12.0, 22.0), "hall extent across the runs (x)", 6.0, 200.0)
+    hall_depth_m: Range = knob(Range(18.0, 30.0), "hall extent along the runs (z)", 8.0, 200.0)
+    upper_height_m: Range = knob(Range(3.0, 4.0), "floor to ceiling on the upper level", 2.0, 20.0)
+
+
+@dataclass(frozen=True)
+class CurtainWallConfig:
+    """A room behind a curtain wall of vertical facets turned by small angles (multi-angle glass)."""
+
+    facets: IntRange = knob(IntRange(3, 9), "facets side by side", 2, 60)
+    facet_width_m: Range = knob(Range(1.2, 2.4), "width of one facet", 0.3, 20.0)
+    facet_angle_deg: Range = knob(Range(2.0, 15.0), "angle between neighbouring facets", 0.5, 45.0)
+    layout: Choice = knob(Choice.of(arc=0.6, zigzag=0.4),
+                          "arc: every joint turns the same way; zigzag: joints alternate",
+                          options=("arc", "zigzag"))
+    rows: IntRange = knob(IntRange(1, 3), "panes above each other in a facet (coplanar)", 1, 20)
+    room_depth_m: Range = knob(Range(6.0, 14.0), "depth of the room behind the wall", 2.0, 200.0)
+    height_m: Range = knob(Range(3.0, 5.5), "floor to ceiling", 2.0, 50.0)
+    camera_outside_probability: float = _probability(
+        0.35, "the camera stands outside, in front of the facade (else in the room)")
+
+
+@dataclass(frozen=True)
+class MeetingRoomConfig:
+    """Glass boxes (meeting rooms) standing in an open-plan room: perpendicular glass walls."""
+
+    boxes: IntRange = knob(IntRange(1, 2), "glass boxes in the room", 1, 10)
+    box_width_m: Range = knob(Range(2.5, 5.0), "box extent along x", 1.0, 50.0)
+    box_depth_m: Range = knob(Range(2.5, 4.5), "box extent along z", 1.0, 50.0)
+    glass_sides: IntRange = knob(IntRange(2, 4), "glazed sides of a box (the others are solid)", 1, 4)
+    corner_post_probability: float = _probability(
+        0.5, "glass sides meet at a corner post (else butt-jointed glass)")
+    own_ceiling_probability: float = _probability(
+        0.3, "a box has its own solid ceiling below the room's")
+
+
+@dataclass(frozen=True)
+class LayeredConfig:
+    """Glass behind glass: parallel partitions with doors, display cases."""
+
+    layers: IntRange = knob(IntRange(2, 3), "parallel glazed partitions across the room", 0, 6)
+    layer_gap_m: Range = knob(Range(0.8, 3.5), "distance between neighbouring partitions", 0.2, 50.0)
+    display_cases: IntRange = knob(IntRange(0, 2), "glass display cases on plinths", 0, 20)
+    case_width_m: Range = knob(Range(0.6, 1.6), "display case width", 0.1, 10.0)
+    case_depth_m: Range = knob(Range(0.4, 0.8), "display case depth", 0.1, 10.0)
+    case_height_m: Range = knob(Range(0.4, 1.0), "height of a case's glass", 0.1, 5.0)
+    plinth_height_m: Range = knob(Range(0.6, 1.0), "height of a case's plinth", 0.05, 3.0)
+    case_thickness_m: Range = knob(Range(0.006, 0.012), "glass thickness of a case (closed slabs)",
+                                   0.0, 0.05)
+
+
+@dataclass(frozen=True)
+class SkylightConfig:
+    """Horizontal or shallow-pitched glass above the camera: skylights, glass ceilings, lanterns."""
+
+    kind: Choice = knob(
+        Choice.of(grid=0.4, glass_ceiling=0.3, lantern=0.3),
+        "grid: separate skylight openings in the ceiling; glass_ceiling: most of the ceiling glazed; "
+        "lantern: a pitched two-slope roof light over one opening",
+        options=("grid", "glass_ceiling", "lantern"))
+    openings: IntRange = knob(IntRange(1, 4), "skylight openings of a grid", 1, 50)
+    opening_size_m: Range = knob(Range(1.0, 3.0), "side of a skylight opening", 0.3, 50.0)
+    well_depth_m: Range = knob(Range(0.1, 0.6), "depth of the shaft between ceiling and glass", 0.0, 5.0)
+    panes_per_side: IntRange = knob(IntRange(1, 3), "panes along each side of an opening", 1, 20)
+    lantern_pitch_deg: Range = knob(Range(5.0, 30.0), "slope of a lantern's glass", 1.0, 60.0)
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Camera effects on the RGB only (synthglass.sensor), in a camera's order: vignetting and blur
+    (lens), shot and read noise (sensor, fractions of full scale: linear 1.0 = white), white
+    balance; then 8-bit sRGB and JPEG. Each effect has a switch; all off = the clean render."""
+
+    enabled: bool = knob(True, "apply sensor effects at all (false: the clean render, byte for byte)")
+    vignetting: bool = knob(True, "darken towards the image corners (cos^4 falloff of the lens)")
+    vignetting_strength: Range = knob(
+        Range(0.05, 0.3), "fraction of light lost in the farthest image corner", 0.0, 1.0)
+    blur: bool = knob(True, "Gaussian lens blur (defocus, lens softness)")
+    blur_probability: float = _probability(0.3, "a sample is blurred")
+    blur_sigma_px: Range = knob(
+        Range(0.3, 1.0), "blur standard deviation in pixels of the rendered image", 0.0, 20.0)
+    noise: bool = knob(True, "shot and read noise on the linear image")
+    shot_noise: Range = knob(
+        Range(0.002, 0.01), "shot noise standard deviation at full scale (grows with the square root "
+        "of the signal)", 0.0, 0.5)
+    read_noise: Range = knob(
+        Range(0.0005, 0.003), "read noise standard deviation (the same at every signal level)", 0.0, 0.5)
+    white_balance: bool = knob(True, "white-balance error: per-channel gains on the linear image")
+    gain_red: Range = knob(Range(0.92, 1.08), "gain of the red channel", 0.1, 10.0)
+    gain_green: Range = knob(Range(1.0, 1.0), "gain of the green channel", 0.1, 10.0)
+    gain_blue: Range = knob(Range(0.92, 1.08), "gain of the blue channel", 0.1, 10.0)
+    jpeg: bool = knob(True, "JPEG compression artefacts (encode and decode with Pillow)")
+    jpeg_probability: float = _probability(0.3, "a sample is JPEG-compressed")
+    jpeg_quality: IntRange = knob(IntRange(75, 95), "JPEG quality", 1, 100)
 
 
 @dataclass(frozen=True)
@@ -295,6 +539,16 @@ class FamilyConfig:
     materials: MaterialsConfig = section(MaterialsConfig, "surface materials and textures")
     furniture: FurnitureConfig = section(FurnitureConfig, "occluding furniture")
     exterior: ExteriorConfig = section(ExteriorConfig, "scenery behind outer glass")
+    sensor: SensorConfig = section(SensorConfig, "camera effects on the RGB (labels untouched)")
+    randomize: RandomizeConfig = section(RandomizeConfig, "ablation knobs: switch one randomisation off")
+    corridor: CorridorConfig = section(CorridorConfig, "layout of builder corridor")
+    shopfront: ShopfrontConfig = section(ShopfrontConfig, "layout of builder shopfront")
+    atrium: AtriumConfig = section(AtriumConfig, "layout of builder atrium")
+    stair: StairConfig = section(StairConfig, "layout of builder stair")
+    curtain_wall: CurtainWallConfig = section(CurtainWallConfig, "layout of builder curtain_wall")
+    meeting_room: MeetingRoomConfig = section(MeetingRoomConfig, "layout of builder meeting_room")
+    layered: LayeredConfig = section(LayeredConfig, "layout of builder layered")
+    skylight: SkylightConfig = section(SkylightConfig, "layout of builder skylight")
     mix: tuple[MixMember, ...] = ()
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -471,6 +725,11 @@ def _family_from_dict(data, source: str, stack: tuple[Path, ...]) -> FamilyConfi
         raise _ConfigError(
             "mix", f"mix = {_show(data['mix'])}: only a family with builder: mix has mix entries")
     sections = {key: value for key, value in data.items() if key not in ("family", "builder")}
+    used = builder_sections(builder)
+    for key in sections:
+        if key in _SECTION_NAMES and key not in used:
+            raise _ConfigError(key, f"section {key} is not read by builder {builder} (its sections: "
+                                    f"{sorted(used)})")
     config = _parse_section(FamilyConfig, sections, "")
     config = dataclasses.replace(config, family=family, builder=builder)
     _check_consistency(config)
@@ -510,15 +769,34 @@ def _parse_mix(entries, source: str, stack: tuple[Path, ...]) -> tuple[MixMember
     return tuple(members)
 
 
+def _lowest_ceilings(config: FamilyConfig) -> list[tuple[str, Range, float]]:
+    """(key, range, allowance) of each floor-to-ceiling height of the builder: the camera must fit
+    below range.lo - allowance."""
+    if config.builder == "corridor":
+        return [("corridor.height_m", config.corridor.height_m, 0.0)]
+    if config.builder == "shopfront":
+        return [("shopfront.shop_height_m", config.shopfront.shop_height_m, 0.0)]
+    if config.builder == "atrium":
+        return [("atrium.level_height_m", config.atrium.level_height_m, config.atrium.slab_thickness_m.hi)]
+    if config.builder == "stair":
+        return [("stair.upper_height_m", config.stair.upper_height_m, 0.0),
+                ("stair.rise_m", config.stair.rise_m, 0.5)]
+    if config.builder == "curtain_wall":
+        return [("curtain_wall.height_m", config.curtain_wall.height_m, 0.0)]
+    return [("room.height_m", config.room.height_m, 0.0)]
+
+
 def _check_consistency(config: FamilyConfig) -> None:
     """Checks that involve several fields (each message still names one key)."""
-    camera, room = config.camera, config.room
+    camera = config.camera
     top = max(camera.height_handheld_m.hi, camera.height_robot_m.hi)
-    if room.height_m.lo < top + 0.3:
-        raise _ConfigError(
-            "room.height_m", f"room.height_m = {_show(room.height_m.to_yaml())}: must exceed the highest "
-            f"camera height ({top} m) by 0.3 m"
-        )
+    for key, ceiling, allowance in _lowest_ceilings(config):
+        if ceiling.lo - allowance < top + 0.3:
+            extra = f" plus {allowance} m of slab" if allowance else ""
+            raise _ConfigError(
+                key, f"{key} = {_show(ceiling.to_yaml())}: must exceed the highest camera height "
+                f"({top} m) by 0.3 m{extra}"
+            )
 
 
 def _load(path: Path, stack: tuple[Path, ...]) -> FamilyConfig:
@@ -571,7 +849,51 @@ def config_to_dict(config: FamilyConfig) -> dict:
         }
     data = _value_to_plain(config)
     del data["mix"]
+    for name in _SECTION_NAMES:  # a builder's file holds only the sections it reads
+        if name not in builder_sections(config.builder):
+            del data[name]
     return data
+
+
+def _flow(value) -> str:
+    """One YAML value in flow style: 0.5, [1, 2], {day: 0.6, night: 0.4}, true, "text"."""
+    if isinstance(value, str):
+        return json.dumps(value)
+    text = yaml.safe_dump(value, default_flow_style=True, width=10**6, sort_keys=False).strip()
+    return text.removesuffix("...").strip()
+
+
+def _comment(text: str, indent: str) -> list[str]:
+    import textwrap
+
+    return textwrap.wrap(text, width=100, initial_indent=indent + "# ", subsequent_indent=indent + "# ",
+                         break_on_hyphens=False)
+
+
+def documented_yaml(config: FamilyConfig, header: str = "") -> str:
+    """The resolved family as a YAML file with every field's docstring as a comment above it
+    (`header` becomes the leading comment lines). A mix is written plainly (members inline)."""
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    data = config_to_dict(config)
+    if config.builder == "mix":
+        return "\n".join(lines + [yaml.safe_dump(data, sort_keys=False)])
+    lines += ["" if lines else None, f"family: {_flow(data['family'])}", f"builder: {_flow(data['builder'])}"]
+    lines = [line for line in lines if line is not None]
+    if data["description"]:
+        import textwrap
+
+        lines += ["description: >-"] + textwrap.wrap(data["description"], 98, initial_indent="  ",
+                                                     subsequent_indent="  ")
+    fields = {f.name: f for f in dataclasses.fields(FamilyConfig)}
+    hints = typing.get_type_hints(FamilyConfig)
+    for name, values in data.items():
+        if name in _HEADER_KEYS:
+            continue
+        lines += [""] + _comment(fields[name].metadata["doc"], "") + [f"{name}:"]
+        section_fields = {f.name: f for f in dataclasses.fields(hints[name])}
+        for key, value in values.items():
+            lines += _comment(section_fields[key].metadata["doc"], "  ") + [f"  {key}: {_flow(value)}"]
+    return "\n".join(lines) + "\n"
 
 
 def config_sha256(config: FamilyConfig) -> str:
@@ -580,15 +902,69 @@ def config_sha256(config: FamilyConfig) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def field_docs(cls=FamilyConfig, prefix: str = "") -> dict[str, str]:
-    """{key path: docstring} of every field, for documentation and `--help` texts."""
+def field_docs(cls=FamilyConfig, prefix: str = "", builder: str | None = None) -> dict[str, str]:
+    """{key path: docstring} of every field, for documentation and `--help` texts; with `builder`,
+    of the header and the sections that builder reads only."""
     docs = {}
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
         key = f"{prefix}.{f.name}" if prefix else f.name
         if f.name == "mix":
             continue
+        if builder is not None and f.name in _SECTION_NAMES and f.name not in builder_sections(builder):
+            continue
         docs[key] = f.metadata.get("doc", "")
         if dataclasses.is_dataclass(hints[f.name]) and hints[f.name] not in (Range, IntRange, Choice):
             docs.update(field_docs(hints[f.name], key))
     return docs
+
+
+# ----------------------------------------------------------------------------- sections and knobs
+
+# Every section of FamilyConfig (a field holding a section dataclass).
+_SECTION_NAMES = tuple(dict.fromkeys(
+    COMMON_SECTIONS + tuple(name for names in BUILDER_SECTIONS.values() for name in names)))
+
+
+def builder_sections(builder: str) -> tuple[str, ...]:
+    """The sections a builder reads (a family file of that builder may give only these)."""
+    return COMMON_SECTIONS + BUILDER_SECTIONS.get(builder, ())
+
+
+# Randomisation knobs for ablations: the `randomize` switches, then the sensor effects.
+KNOBS = tuple(f.name for f in dataclasses.fields(RandomizeConfig)) + ("sensor",)
+
+
+def with_knob_off(config: FamilyConfig, knob: str) -> FamilyConfig:
+    """`config` with one randomisation knob (a name in KNOBS) switched off; a mix gets it in every
+    member. The result is an ordinary config: `config_to_dict` writes it as a derived family file
+    (a mix inline, members under `config`), and `config_from_dict` reads that back equal.
+
+    `sensor` sets `sensor.enabled: false`; every other knob sets `randomize.<knob>: false`.
+    Raises UserError for an unknown knob.
+    """
+    if knob not in KNOBS:
+        raise UserError(f"unknown randomisation knob {knob!r}: allowed {list(KNOBS)}")
+    if config.builder == "mix":
+        members = tuple(dataclasses.replace(m, config=with_knob_off(m.config, knob)) for m in config.mix)
+        return dataclasses.replace(config, mix=members)
+    if knob == "sensor":
+        return dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, enabled=False))
+    return dataclasses.replace(config, randomize=dataclasses.replace(config.randomize, **{knob: False}))
+
+
+def _middle(value: Range) -> Range:
+    middle = 0.5 * (value.lo + value.hi)
+    return Range(middle, middle)
+
+
+def fixed_camera(camera: CameraConfig) -> CameraConfig:
+    """The camera of `randomize.camera: false`: every pose and intrinsics range at its midpoint, the
+    aim at the pane's centre (aim_extent 0), the height band of the largest weight (the first on a
+    tie). What still varies is which pane and side the camera faces."""
+    best = max(weight for _, weight in camera.height_mode.weights)
+    mode = next(name for name, weight in camera.height_mode.weights if weight == best)
+    ranges = {f.name: _middle(getattr(camera, f.name)) for f in dataclasses.fields(camera)
+              if isinstance(getattr(camera, f.name), Range)}
+    ranges["aim_extent"] = Range(0.0, 0.0)
+    return dataclasses.replace(camera, height_mode=Choice(((mode, 1.0),)), **ranges)

@@ -67,6 +67,7 @@ class RenderSettings:
     spp: int = 64
     max_depth: int = 12
     save_scene: bool = False
+    denoise: bool = False  # Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched)
 
     def validate(self) -> None:
         if self.width < 16 or self.height < 16:
@@ -75,6 +76,10 @@ class RenderSettings:
             raise UserError(f"--spp must be at least 1, got {self.spp}")
         if self.max_depth < 2:
             raise UserError(f"--max-depth must be at least 2 (light must pass glass), got {self.max_depth}")
+        if self.denoise:
+            from synthglass.render.denoise import require_denoiser
+
+            require_denoiser()
 
 
 @dataclass
@@ -97,7 +102,7 @@ class RenderJob:
 
 def resolve_scene_file(name_or_path: str | None) -> Path:
     """A scene family by path, or by name in the project's `scenes/` folder (`default`, `mix`)."""
-    text = name_or_path or "default"
+    text = name_or_path or "mix"
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or path.exists():
         if not path.is_file():
@@ -132,6 +137,7 @@ def run_config(job: RenderJob, family) -> dict:
             "max_depth": job.settings.max_depth,
             "integrator": INTEGRATOR,
             "save_scene": job.settings.save_scene,
+            "denoise": job.settings.denoise,
         },
         "scene": family_config.config_to_dict(family),
     }
@@ -218,13 +224,36 @@ def render_sample(out: str, index: int, seed: int, settings: RenderSettings, con
     timings["build_s"] = time.perf_counter() - start
 
     rendered = render_scene(
-        scene, settings.width, settings.height, settings.spp, settings.max_depth, seed=sample_seed(seed, index)
+        scene, settings.width, settings.height, settings.spp, settings.max_depth,
+        seed=sample_seed(seed, index), guides=settings.denoise,
     )
     timings.update(rendered.get("timings", {}))
+    rgb, linear = rendered["rgb"], rendered["rgb_linear"]
+    if settings.denoise:
+        from synthglass.render.denoise import denoise_hdr
+        from synthglass.render.tonemap import tonemap_srgb8
+
+        start = time.perf_counter()
+        linear = denoise_hdr(linear, rendered["albedo"], rendered["normal"])
+        rgb = tonemap_srgb8(linear, 0.0)
+        timings["denoise_s"] = time.perf_counter() - start
 
     start = time.perf_counter()
     labels = compute_labels(scene, settings.width, settings.height)
     timings["labels_s"] = time.perf_counter() - start
+
+    # Sensor effects act on the RGB only, from their own (seed, index) stream; labels are done.
+    from synthglass.sensor import apply_sensor, sensor_active, sensor_config_for, sensor_rng
+
+    sensor_record = {}
+    sensor = sensor_config_for(_STATE.family, scene)
+    if sensor_active(sensor):
+        start = time.perf_counter()
+        # The camera sees the final radiance: the denoised HDR image or the path tracer's.
+        sensor_rgb, sensor_record = apply_sensor(linear, sensor, sensor_rng(seed, index), float(labels.K[0, 0]))
+        if sensor_record:  # effects all skipped by their probabilities: keep the clean bytes
+            rgb = sensor_rgb
+        timings["sensor_s"] = time.perf_counter() - start
 
     start = time.perf_counter()
     temporary = out_dir / f".tmp-{index:06d}-{socket.gethostname()}-{os.getpid()}"
@@ -253,15 +282,17 @@ def render_sample(out: str, index: int, seed: int, settings: RenderSettings, con
                 "height": settings.height,
                 "sample_seed": sample_seed(seed, index),
                 "exposure_ev": float(scene.exposure_ev),
+                "denoise": settings.denoise,
             },
             "lighting": scene.lighting,
             "environment": scene.environment,
+            "sensor": sensor_record,
             "info": scene.info,
             "versions": {"synthglass": __version__, "format": FORMAT},
         }
         native.write_sample(
             temporary,
-            rgb=rendered["rgb"],
+            rgb=rgb,
             instances=labels.instances,
             glass_depth=labels.glass_depth,
             scene_depth=labels.scene_depth,
@@ -320,13 +351,18 @@ def safe_render_sample(out: str, index: int, seed: int, settings: RenderSettings
     """render_sample, with an exception turned into a failure record (so a worker survives it)."""
     try:
         return render_sample(out, index, seed, settings, config_sha256)
-    except OSError as error:
-        if error.errno in (errno.ENOSPC, errno.EDQUOT):
-            # No point in trying the next sample; render_sample already removed its partial folder.
-            return {"index": index, "fatal": f"no space left on the device writing {out} ({error.strerror})"}
-        return _failure_record(index, error)
     except Exception as error:  # noqa: BLE001 - recorded and retried by the job
+        if _is_disk_full(error):
+            # No point in trying the next sample; render_sample already removed its partial folder.
+            return {"index": index, "fatal": f"no space left on the device writing {out}"}
         return _failure_record(index, error)
+
+
+def _is_disk_full(error: BaseException) -> bool:
+    """ENOSPC/EDQUOT, also when a library (OpenEXR) reports it as a RuntimeError message."""
+    if isinstance(error, OSError) and error.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    return "No space left on device" in str(error) or "Disk quota exceeded" in str(error)
 
 
 def _failure_record(index: int, error: BaseException) -> dict:
@@ -461,7 +497,7 @@ def _render_indices(job, variant, threads, todo, sha, manifest, failures_file) -
     bar = tqdm(total=len(todo), unit="sample", disable=not job.progress or not todo, dynamic_ncols=True)
     out, seed, settings = str(job.out), job.seed, job.settings
     pending, failed = list(todo), []
-    with _executor(job, variant, threads) as submit:
+    with _executor(job, variant, threads, len(todo)) as submit:
         for attempt in (1, 2):
             retry = []
             for record in submit([(out, i, seed, settings, sha) for i in pending]):
@@ -487,20 +523,20 @@ def _render_indices(job, variant, threads, todo, sha, manifest, failures_file) -
 class _executor:
     """Context manager yielding `submit(list of arg tuples) -> iterator of records`.
 
-    One worker renders in this process; more run in spawned processes (Mitsuba is not fork-safe),
-    each with cores/K render threads, recycled after a bounded number of samples so that memory
-    stays flat in long runs.
+    Workers are spawned processes (Mitsuba is not fork-safe), each with cores/K render threads,
+    recycled after a bounded number of samples so that memory stays flat in long runs. A single
+    worker with no more than that many samples renders in this process (no start-up cost).
     """
 
     SAMPLES_PER_WORKER = 50
 
-    def __init__(self, job: RenderJob, variant: str, threads: int):
-        self.job, self.variant, self.threads, self.pool = job, variant, threads, None
+    def __init__(self, job: RenderJob, variant: str, threads: int, count: int):
+        self.job, self.variant, self.threads, self.count, self.pool = job, variant, threads, count, None
 
     def __enter__(self):
         if self.job.backend == "ray":
             return self._enter_ray()
-        if self.job.workers == 1:
+        if self.job.workers == 1 and self.count <= self.SAMPLES_PER_WORKER:
             init_worker(str(self.job.scene_file), self.variant, self.threads)
             return lambda tasks: (safe_render_sample(*task) for task in tasks)
         import multiprocessing

@@ -121,7 +121,7 @@ def test_other_configuration_is_refused(reference_run, capsys):
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, expected):
     out = tmp_path / "out"
-    status = main(["render", *args, "--out", str(out), *TINY])
+    status = main(["render", *TINY, *args, "--out", str(out)])  # later flags win: args override TINY
     err = capsys.readouterr().err
     assert status == 2
     assert expected in err

@@ -10,20 +10,26 @@ import yaml
 
 from synthglass.config import (
     BUILDER_NAMES,
+    KNOBS,
     Choice,
     FamilyConfig,
     IntRange,
     Range,
+    builder_sections,
     config_from_dict,
     config_sha256,
     config_to_dict,
+    documented_yaml,
     field_docs,
+    fixed_camera,
     load_family,
+    with_knob_off,
 )
 from synthglass.errors import UserError
 from synthglass.scene import BUILDERS
 
-DEFAULT = Path(__file__).resolve().parents[1] / "scenes" / "default.yaml"
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+DEFAULT = SCENES / "default.yaml"
 
 
 def write(tmp_path: Path, text: str, name: str = "family.yaml") -> Path:
@@ -58,7 +64,7 @@ def test_default_file_lists_every_field_with_a_docstring():
         if isinstance(values, dict):
             listed.add(section)
             listed.update(f"{section}.{key}" for key in values)
-    docs = field_docs()
+    docs = field_docs(builder="room")
     assert set(docs) == listed
     assert all(doc.strip() for doc in docs.values())
 
@@ -164,3 +170,77 @@ def test_bad_mix_entries_are_user_errors(tmp_path, text, fragment):
 def test_config_from_dict_names_its_source():
     with pytest.raises(UserError, match=r"run/config.yaml: unknown key room.size"):
         config_from_dict({"family": "x", "room": {"size": 3}}, "run/config.yaml")
+
+
+# ----------------------------------------------------------------------------- families and knobs
+
+
+@pytest.mark.parametrize("path", sorted(SCENES.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_family_file_loads_and_round_trips(tmp_path, path):
+    config = load_family(path)
+    assert config.family == path.stem
+    again = write(tmp_path, documented_yaml(config, "derived"), "again.yaml")
+    assert load_family(again) == config
+    if config.builder != "mix":
+        assert set(config_to_dict(config)) == {"family", "builder", "description"} | set(
+            builder_sections(config.builder))
+
+
+def test_a_section_the_builder_does_not_read_is_an_error(tmp_path):
+    message = error_of(write(tmp_path, "family: f\nbuilder: room\ncorridor:\n  length_m: 12\n"))
+    assert "corridor" in message and "builder room" in message
+    # The same section is fine for its own builder.
+    assert load_family(write(tmp_path, "family: f\nbuilder: corridor\ncorridor:\n  length_m: 12\n",
+                             "c.yaml")).corridor.length_m == Range(12.0, 12.0)
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("family: f\nbuilder: corridor\ncorridor:\n  height_m: 1.8\n", "corridor.height_m"),
+        ("family: f\nbuilder: atrium\natrium:\n  level_height_m: 2.6\n  slab_thickness_m: 0.6\n",
+         "atrium.level_height_m"),
+        ("family: f\nbuilder: stair\nstair:\n  rise_m: 2.4\n", "stair.rise_m"),
+        ("family: f\nbuilder: shopfront\nshopfront:\n  shop_height_m: 2.0\n", "shopfront.shop_height_m"),
+        ("family: f\nbuilder: layered\nlayered:\n  layers: [2, 9]\n", "layered.layers"),
+        ("family: f\nrandomize:\n  lighting: 0\n", "randomize.lighting"),
+        ("family: f\npanes:\n  frame_profile: {round: 1}\n", "panes.frame_profile.round"),
+    ],
+)
+def test_bad_layout_values_name_file_and_key(tmp_path, text, key):
+    message = error_of(write(tmp_path, text))
+    assert "family.yaml" in message and key in message
+
+
+def test_knobs_switch_off_one_randomisation_in_every_mix_member(tmp_path):
+    mix = load_family(SCENES / "mix.yaml")
+    assert KNOBS == ("materials", "lighting", "exterior", "distractors", "camera", "sensor")
+    for knob in KNOBS:
+        derived = with_knob_off(mix, knob)
+        for member, original in zip(derived.mix, mix.mix):
+            if knob == "sensor":
+                assert member.config.sensor.enabled is False
+                assert member.config.randomize == original.config.randomize
+            else:
+                assert getattr(member.config.randomize, knob) is False
+                others = [k for k in KNOBS[:-1] if k != knob]
+                assert all(getattr(member.config.randomize, k) for k in others)
+                assert member.config.sensor == original.config.sensor
+        # The derived family is a file like any other: written and read back equal.
+        path = write(tmp_path, yaml.safe_dump(config_to_dict(derived), sort_keys=False), f"{knob}.yaml")
+        assert load_family(path) == derived
+        assert config_sha256(derived) != config_sha256(mix)
+    with pytest.raises(UserError, match="knob"):
+        with_knob_off(mix, "weather")
+
+
+def test_fixed_camera_puts_every_range_at_its_midpoint():
+    camera = load_family(SCENES / "skylight.yaml").camera
+    fixed = fixed_camera(camera)
+    for name in ("height_handheld_m", "distance_to_glass_m", "pitch_handheld_deg", "roll_deg",
+                 "oblique_angle_deg"):
+        value = getattr(camera, name)
+        assert getattr(fixed, name) == Range((value.lo + value.hi) / 2, (value.lo + value.hi) / 2)
+    assert fixed.aim_extent == Range(0.0, 0.0)
+    assert fixed.height_mode.options == ("handheld",)
+    assert fixed.fov_x_deg == camera.fov_x_deg  # already fixed at the real camera's

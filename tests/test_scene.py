@@ -436,3 +436,30 @@ def test_image_fraction_agrees_with_counting_pixel_rays(scenes):
             clipped = image_fraction(rect.corners(), world_to_camera, K, width, height)
             # Pixels along the outline may fall either way: half an image perimeter's worth at most.
             assert abs(counted - clipped) <= (width + height) / (width * height), (counted, clipped)
+
+
+def test_vectorised_visibility_helpers_agree_with_the_scalar_ones(scenes):
+    """BoxArray and visibility.Rects (the builders' fast paths) against sampling's per-box tests and
+    the project's ray caster."""
+    from synthglass.raycast import RectSet, intersect_rays
+    from synthglass.scene.sampling import BoxArray, point_in_box, segment_hits_box
+    from synthglass.scene.visibility import Rects
+
+    rng = np.random.default_rng(0)
+    scene = scenes[0]
+    boxes = [s.shape for s in scene.surfaces if isinstance(s.shape, Box)]
+    array = BoxArray.of(boxes)
+    lo, hi = room_bounds(scene)
+    for _ in range(200):
+        a, b = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        assert np.array_equal(array.crossed_by(a, b), [segment_hits_box(a, b, box) for box in boxes])
+        assert np.array_equal(array.contain(a, 0.05), [point_in_box(a, box, 0.05) for box in boxes])
+    shapes = [s.shape for s in scene.surfaces]
+    origins = rng.uniform(lo, hi, (300, 3))
+    directions = rng.normal(size=(300, 3))
+    t, index = Rects.of(shapes).nearest(origins, directions)
+    expected = intersect_rays(RectSet.from_shapes(shapes), origins, directions, t_min=1e-6)
+    assert np.allclose(t[np.isfinite(t)], expected.t[np.isfinite(t)], rtol=1e-9, atol=1e-9)
+    assert np.array_equal(np.isfinite(t), np.isfinite(expected.t))
+    owners = Rects.of(shapes).owner[index[index >= 0]]
+    assert np.array_equal(owners, expected.primitive[index >= 0])

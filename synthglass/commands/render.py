@@ -12,7 +12,7 @@ HELP = "render N labelled samples of a scene family (resumes an interrupted run)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n", type=int, required=True, help="number of samples in the run (indices 0..N-1)")
     parser.add_argument("--scene", default=None,
-                        help="scene family: a YAML file or a name in scenes/ (default: default)")
+                        help="scene family: a YAML file or a name in scenes/ (default: mix)")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default: renders/<family>)")
     parser.add_argument("--seed", type=int, default=0, help="run seed; sample i uses (seed, i) (default 0)")
     parser.add_argument("--width", type=int, default=630, help="image width in pixels (default 630)")
@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", default=None,
                         help="Ray cluster address (default: start a local Ray cluster)")
     parser.add_argument("--save-scene", action="store_true", help="also write scene.xml and meshes per sample")
+    parser.add_argument("--denoise", action="store_true",
+                        help="denoise the RGB image with Intel Open Image Denoise (labels are never "
+                             "denoised; needs pip install 'synthglass[denoise]')")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -46,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         settings=RenderSettings(
             width=args.width, height=args.height, spp=args.spp, max_depth=args.max_depth,
-            save_scene=args.save_scene,
+            save_scene=args.save_scene, denoise=args.denoise,
         ),
         variant=args.variant,
         workers=args.workers,

@@ -1,8 +1,11 @@
-"""Furniture made of boxes (tables, chairs, shelves, cabinets, people, plants) placed on the floor.
+"""Furniture and distractors made of boxes (tables, chairs, shelves, cabinets, people, plants,
+people-sized crates, and in the street benches, bins and cars), placed on the site's floors.
 
 An item is built in its own frame (x across, y up from the floor, z towards its front), then
-turned about y and moved. Items never overlap each other, frames, door swings or a partition,
-and stand `CLEARANCE` above the floor so that no box face lies in the floor's plane.
+turned about y and moved onto one `Area`. Items never overlap each other, frames, door swings, a
+partition or the site's obstacles, and stand `CLEARANCE` above their floor so that no box face lies
+in the floor's plane. Cars go on roadways only (and nothing else does), shelves and cabinets
+indoors only.
 """
 
 from __future__ import annotations
@@ -13,8 +16,8 @@ import numpy as np
 
 from synthglass.config import FurnitureConfig
 from synthglass.scene.materials import Palette
-from synthglass.scene.room import GlassElement, Wall
-from synthglass.scene.sampling import CLEARANCE, aabb_box, bernoulli, yaw_rotation
+from synthglass.scene.room import GlassElement
+from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli, yaw_rotation
 from synthglass.scene.types import Box, Material, Surface
 
 _Part = tuple[str, np.ndarray, np.ndarray, Material]  # name, local lo, local hi, material
@@ -102,7 +105,8 @@ def _person(rng, palette: Palette) -> list[_Part]:
     half_w, half_d = rng.uniform(0.2, 0.25), rng.uniform(0.1, 0.14)
     trousers, shirt = (palette.fabric[int(i)] for i in rng.integers(len(palette.fabric), size=2))
     skin_tone = np.array([0.6, 0.38, 0.28]) * rng.uniform(0.25, 1.0)
-    skin = Material(base_color=tuple(float(c) for c in skin_tone), name="skin")
+    skin = palette.fabric[0] if palette.neutral else Material(base_color=tuple(float(c) for c in skin_tone),
+                                                               name="skin")
     leg_z = (-half_d + 0.03, half_d - 0.03)
     return [_part("leg0", [-half_w + 0.04, CLEARANCE, leg_z[0]], [-0.02, legs, leg_z[1]], trousers),
             _part("leg1", [0.02, CLEARANCE, leg_z[0]], [half_w - 0.04, legs, leg_z[1]], trousers),
@@ -118,8 +122,56 @@ def _plant(rng, palette: Palette, max_height: float) -> list[_Part]:
             _part("crown", [-crown / 2, pot_h, -crown / 2], [crown / 2, top, crown / 2], palette.foliage)]
 
 
+def _bench(rng, palette: Palette) -> list[_Part]:
+    w, d, seat = rng.uniform(1.2, 2.0), rng.uniform(0.4, 0.6), rng.uniform(0.42, 0.48)
+    parts = [_part("seat", [-w / 2, seat - 0.05, -d / 2], [w / 2, seat, d / 2], palette.wood),
+             _part("back", [-w / 2, seat + 0.1, -d / 2], [w / 2, seat + 0.45, -d / 2 + 0.05], palette.wood)]
+    for i, x in enumerate((-w / 2 + 0.1, w / 2 - 0.14)):
+        parts.append(_part(f"frame{i}", [x, CLEARANCE, -d / 2], [x + 0.04, seat - 0.05, d / 2],
+                           palette.metal))
+    return parts
+
+
+def _bin(rng, palette: Palette) -> list[_Part]:
+    side, h = rng.uniform(0.35, 0.6), rng.uniform(0.8, 1.1)
+    material = palette.plastic[int(rng.integers(len(palette.plastic)))]
+    return [_part("body", [-side / 2, CLEARANCE, -side / 2], [side / 2, h, side / 2], material)]
+
+
+def _car(rng, palette: Palette) -> list[_Part]:
+    """A parked car: body, cabin (dark windows) and four wheels; length along local z."""
+    w, length, body_h = rng.uniform(1.7, 1.9), rng.uniform(3.8, 4.8), rng.uniform(0.8, 1.0)
+    paint = Material(base_color=tuple(float(c) for c in rng.uniform(0.02, 0.7, 3)), kind="plastic",
+                     roughness=0.15, name="car_paint")
+    tyre = Material(base_color=(0.02, 0.02, 0.02), name="tyre")
+    cabin = Material(base_color=(0.03, 0.035, 0.04), kind="plastic", roughness=0.05, name="car_windows")
+    if palette.neutral:
+        paint = tyre = cabin = palette.plastic[0]
+    parts = [_part("body", [-w / 2, 0.3, -length / 2], [w / 2, body_h, length / 2], paint),
+             _part("cabin", [-w / 2 + 0.1, body_h, -length / 4], [w / 2 - 0.1, body_h + 0.5, length / 4],
+                   cabin)]
+    for i, (x, z) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)]):
+        cx, cz = x * (w / 2 - 0.12), z * (length / 2 - 0.7)
+        parts.append(_part(f"wheel{i}", [cx - 0.1, CLEARANCE, cz - 0.32], [cx + 0.1, 0.62, cz + 0.32], tyre))
+    return parts
+
+
+def _crate(rng, palette: Palette) -> list[_Part]:
+    """A people-sized box (a stand-in for a person, a sign or a stack of goods)."""
+    w, d, h = rng.uniform(0.35, 0.6), rng.uniform(0.25, 0.5), rng.uniform(1.4, 1.95)
+    material = palette.fabric[int(rng.integers(len(palette.fabric)))]
+    return [_part("body", [-w / 2, CLEARANCE, -d / 2], [w / 2, h, d / 2], material)]
+
+
+INDOOR_ONLY = ("shelf", "cabinet")
+ROADWAY_ONLY = ("car",)
+
+
 def _make_parts(kind: str, rng, palette: Palette, room_height: float) -> list[_Part]:
     max_height = room_height - 0.3
+    simple = {"bench": _bench, "bin": _bin, "car": _car, "crate": _crate}
+    if kind in simple:
+        return simple[kind](rng, palette)
     if kind == "table":
         return _table(rng, palette)
     if kind == "chair":
@@ -182,37 +234,58 @@ class _Obstacles:
         return any(boxes_overlap(box, self.boxes[i]) for i in np.flatnonzero(near))
 
 
-def _item_pose(rng, mode: str, half: np.ndarray, width: float, depth: float, walls: list[Wall],
-               elements: list[GlassElement]) -> tuple[np.ndarray, float]:
-    """(x, z) position of the item's local origin and its yaw for a placement mode."""
-    if mode == "wall":  # back against a wall, facing into the room
-        wall = walls[int(rng.integers(len(walls)))]
-        s = rng.uniform(half[0], wall.length - half[0])
-        position = wall.point(s, 0.0, half[2] + 0.01)
-        inward = wall.inward
-        return position[[0, 2]], float(np.arctan2(inward[0], inward[2]))
-    if mode == "glass":  # just in front of some glass, on a side the camera may view it from
-        element = elements[int(rng.integers(len(elements)))]
+def _edges(area: Area):
+    """The four edges of an area as (start point, unit direction along, unit inward, length)."""
+    x0, x1, z0, z1, y = area.x0, area.x1, area.z0, area.z1, area.floor_y
+    return [(np.array([x0, y, z0]), np.array([1.0, 0, 0]), np.array([0, 0, 1.0]), x1 - x0),
+            (np.array([x1, y, z0]), np.array([0, 0, 1.0]), np.array([-1.0, 0, 0]), z1 - z0),
+            (np.array([x1, y, z1]), np.array([-1.0, 0, 0]), np.array([0, 0, -1.0]), x1 - x0),
+            (np.array([x0, y, z1]), np.array([0, 0, -1.0]), np.array([1.0, 0, 0]), z1 - z0)]
+
+
+def _item_pose(rng, mode: str, half: np.ndarray, areas: list[Area], elements: list[GlassElement]
+               ) -> tuple[np.ndarray, float, Area] | None:
+    """(x, z) of the item's local origin, its yaw and its area for a placement mode (None: no spot)."""
+    if mode == "glass":  # just in front of some vertical glass, on a side the camera may view it from
+        upright = [e for e in elements if abs(e.wall.up[1]) > 0.99]
+        if not upright:
+            return None
+        element = upright[int(rng.integers(len(upright)))]
         side = element.sides[int(rng.integers(len(element.sides)))]
         s0, s1 = element.glass[:2]
         gap = max(half[0], half[2]) + rng.uniform(0.2, 1.0)
         position = element.wall.point(rng.uniform(s0, s1), 0.0, side * gap)
-        return position[[0, 2]], float(rng.uniform(-np.pi, np.pi))
+        here = [a for a in areas if a.contains_xz(position) and abs(a.floor_y - element.floor_y) < 0.5]
+        if not here:
+            return None
+        return position[[0, 2]], float(rng.uniform(-np.pi, np.pi)), here[0]
+    sizes = np.array([area.size for area in areas])
+    area = areas[int(rng.choice(len(areas), p=sizes / sizes.sum()))]
+    if mode == "wall":  # back against an edge of the area, facing into it
+        start, along, inward, length = _edges(area)[int(rng.integers(4))]
+        if length <= 2 * half[0]:
+            return None
+        position = start + rng.uniform(half[0], length - half[0]) * along + (half[2] + 0.01) * inward
+        return position[[0, 2]], float(np.arctan2(inward[0], inward[2])), area
     yaw = float(rng.choice([0, 0.5, 1, 1.5]) * np.pi + rng.uniform(-0.2, 0.2))  # mostly square to the walls
-    return np.array([rng.uniform(0, width), rng.uniform(0, depth)]), yaw
+    return np.array([rng.uniform(area.x0, area.x1), rng.uniform(area.z0, area.z1)]), yaw, area
 
 
-def place_furniture(config: FurnitureConfig, rng: np.random.Generator, palette: Palette, width: float,
-                    depth: float, height: float, walls: list[Wall],
-                    elements: list[GlassElement]) -> list[FurnitureItem]:
+def place_furniture(config: FurnitureConfig, rng: np.random.Generator, palette: Palette, areas: list[Area],
+                    elements: list[GlassElement], obstacles: list[Box] = ()) -> list[FurnitureItem]:
     """Up to `config.count` items, each tried at a few poses; items that do not fit are dropped."""
-    if not config.enabled:
+    if not config.enabled or not areas:
         return []
-    obstacles = _Obstacles([box for element in elements for box in element.frames + element.keepouts])
+    boxes = [box for element in elements for box in element.frames + element.keepouts] + list(obstacles)
+    placed = _Obstacles(boxes)
     items: list[FurnitureItem] = []
     for number in range(config.count.sample(rng)):
         kind = config.kinds.sample(rng)
-        parts = _make_parts(kind, rng, palette, height)
+        allowed = [a for a in areas if (kind in ROADWAY_ONLY) == a.roadway
+                   and not (kind in INDOOR_ONLY and a.outdoor)]
+        if not allowed:
+            continue
+        parts = _make_parts(kind, rng, palette, min(a.ceiling_y - a.floor_y for a in allowed))
         lo = np.min([p[1] for p in parts], axis=0)
         hi = np.max([p[2] for p in parts], axis=0)
         # Centre the item so that its footprint is symmetric about the local origin.
@@ -223,22 +296,27 @@ def place_furniture(config: FurnitureConfig, rng: np.random.Generator, palette: 
         else:
             mode = "wall" if kind in ("shelf", "cabinet") or bernoulli(rng, 0.3) else "free"
         for _ in range(8):
-            xz, yaw = _item_pose(rng, mode, half, width, depth, walls, elements)
+            pose = _item_pose(rng, mode, half, allowed, elements)
+            if pose is None:
+                continue
+            xz, yaw, area = pose
             rotation = yaw_rotation(yaw)
-            center = np.array([xz[0], (lo[1] + hi[1]) / 2, xz[1]])
+            center = np.array([xz[0], area.floor_y + (lo[1] + hi[1]) / 2, xz[1]])
             bounds = Box(center, rotation, half)
             corners = _footprint(bounds)
-            inside = np.all(corners > 0.005) and np.all(corners < np.array([width, depth]) - 0.005)
-            if inside and not obstacles.hit(bounds):
+            inside = (np.all(corners > np.array([area.x0, area.z0]) + 0.005)
+                      and np.all(corners < np.array([area.x1, area.z1]) - 0.005))
+            if inside and not placed.hit(bounds):
                 break
         else:
             continue
         surfaces = []
+        base = np.array([xz[0], area.floor_y, xz[1]])
         for name, part_lo, part_hi, material in parts:
             local = aabb_box(part_lo - shift, part_hi - shift)
-            world_center = np.array([xz[0], 0.0, xz[1]]) + rotation @ local.center
+            world_center = base + rotation @ local.center
             surfaces.append(Surface(f"{kind}{number}_{name}", Box(world_center, rotation, local.half_extents),
                                     material, "furniture"))
         items.append(FurnitureItem(kind, surfaces, bounds))
-        obstacles.add(bounds)
+        placed.add(bounds)
     return items

@@ -1,4 +1,8 @@
-"""Materials of a scene: procedural textures or plain colours, all linear RGB in [0, 1]."""
+"""Materials of a scene: procedural textures or plain colours, all linear RGB in [0, 1].
+
+With `randomize.materials: false` every surface gets the fixed plain grey of its role
+(NEUTRAL_GREYS), diffuse and untextured.
+"""
 
 from __future__ import annotations
 
@@ -15,7 +19,12 @@ _FRAME_COLORS = {
     "white": ((0.8, 0.8, 0.78), "plastic", 0.4),
     "black": ((0.03, 0.03, 0.03), "plastic", 0.4),
     "wood": ((0.3, 0.17, 0.08), "diffuse", 0.6),
+    "bronze": ((0.22, 0.14, 0.08), "metal", 0.3),
+    "grey": ((0.22, 0.23, 0.24), "plastic", 0.4),
 }
+# Linear grey of each role when materials are not randomised.
+NEUTRAL_GREYS = {"floor": 0.35, "walls": 0.6, "ceiling": 0.6, "frames": 0.3, "objects": 0.5,
+                 "exterior": 0.4, "decals": 0.2}
 _FLOOR_TEXTURE_M = {"wood": 1.1, "tiles": 2.0, "carpet": 0.6, "concrete": 2.5}
 _GROUND_TEXTURE_M = {"grass": 3.0, "asphalt": 4.0, "paving": 2.4}
 
@@ -35,6 +44,11 @@ class Palette:
     foliage: Material
     ground: Material
     facades: list[Material]
+    concrete: Material
+    paving: Material
+    road: Material
+    decals: list[Material]
+    neutral: bool = False  # materials not randomised: builders must not invent colours of their own
 
 
 def _textured(name: str, texture: np.ndarray, size_m: float, use_texture: bool, kind="diffuse",
@@ -74,7 +88,10 @@ def sample_palette(config: MaterialsConfig, rng: np.random.Generator, ground_kin
     ceiling = _textured("ceiling", textures.plaster(rng, size, (albedo,) * 3), 1.5, use)
 
     frame_kind = config.frames.sample(rng)
-    color, kind, roughness = _FRAME_COLORS[frame_kind]
+    if frame_kind == "colour":
+        color, kind, roughness = _color(rng, 0.08, 0.6, 0.8), "plastic", 0.4
+    else:
+        color, kind, roughness = _FRAME_COLORS[frame_kind]
     frames = Material(base_color=color, kind=kind, roughness=roughness, name=f"frame_{frame_kind}")
 
     wood = _textured("wood", textures.wood_planks(rng, size, boards=3), 0.6, use, "plastic", 0.4)
@@ -91,4 +108,33 @@ def sample_palette(config: MaterialsConfig, rng: np.random.Generator, ground_kin
     }[ground_kind]()
     ground = _textured(f"ground_{ground_kind}", ground_texture, _GROUND_TEXTURE_M[ground_kind], use)
     facades = [_textured(f"facade{i}", textures.facade(rng, size), 14.0, use) for i in range(2)]
-    return Palette(floor, walls, ceiling, frames, wood, fabric, plastic, metal, foliage, ground, facades)
+    concrete = _textured("concrete", textures.concrete(rng, size), 2.5, use)
+    paving = _textured("paving", textures.tiles(rng, size, count=8, grout=0.01), 2.4, use)
+    road = _textured("road", textures.asphalt(rng, size), 4.0, use)
+    decals = [Material(base_color=_color(rng, 0.02, 0.9, 0.7), kind="plastic", roughness=0.4,
+                       name=f"decal{i}") for i in range(3)]
+    return Palette(floor, walls, ceiling, frames, wood, fabric, plastic, metal, foliage, ground, facades,
+                   concrete, paving, road, decals)
+
+
+def neutral_palette() -> Palette:
+    """Every role in its fixed NEUTRAL_GREYS grey, diffuse, untextured (draws nothing)."""
+
+    def grey(role: str, name: str) -> Material:
+        return Material(base_color=(NEUTRAL_GREYS[role],) * 3, name=f"neutral_{name}")
+
+    objects = grey("objects", "objects")
+    exterior = grey("exterior", "exterior")
+    # Lists as long as the sampled palette's, so that builders picking from them draw the same numbers.
+    return Palette(floor=grey("floor", "floor"), walls=grey("walls", "walls"),
+                   ceiling=grey("ceiling", "ceiling"), frames=grey("frames", "frames"), wood=objects,
+                   fabric=[objects] * 4, plastic=[objects] * 3, metal=objects, foliage=exterior,
+                   ground=exterior,
+                   facades=[exterior] * 2, concrete=grey("walls", "concrete"), paving=grey("floor", "paving"),
+                   road=exterior, decals=[grey("decals", "decals")] * 3, neutral=True)
+
+
+def scene_palette(config: MaterialsConfig, randomize: bool, rng: np.random.Generator,
+                  ground_kind: str) -> Palette:
+    """The sampled palette, or the neutral one when materials are not randomised."""
+    return sample_palette(config, rng, ground_kind) if randomize else neutral_palette()

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from synthglass.config import PanesConfig
+from synthglass.scene.glazing import Glazing
 from synthglass.scene.sampling import CLEARANCE, UP, bernoulli
-from synthglass.scene.types import Box, GlassMaterial, Material, Pane, Rect, Surface
+from synthglass.scene.types import Box, Material, Pane, Rect, Surface
 
 # Walls keep this much solid wall next to each corner and between two openings.
 CORNER_MARGIN = 0.25
@@ -24,33 +25,42 @@ OPENING_GAP = 0.3
 
 @dataclass(eq=False)
 class Wall:
-    """A vertical plane: world point of (s, y, n) = origin + s along + y UP + n inward."""
+    """A plane with 2D coordinates: world point of (s, y, n) = origin + s along + y up + n inward.
+
+    `up` is world up for walls and partitions; a tilted balustrade or a skylight passes its own
+    (unit, orthogonal to `along`). inward = along x up is the plane's normal (into the room).
+    """
 
     name: str
     origin: np.ndarray
     along: np.ndarray
     length: float
     height: float
+    up: np.ndarray = field(default_factory=lambda: UP.copy())
 
     def __post_init__(self) -> None:
-        self.inward = np.cross(self.along, UP)  # along x up: the wall's normal into the room
+        self.origin = np.asarray(self.origin, dtype=np.float64)
+        self.along = np.asarray(self.along, dtype=np.float64)
+        self.up = np.asarray(self.up, dtype=np.float64)
+        self.inward = np.cross(self.along, self.up)  # along x up: the wall's normal into the room
 
     def point(self, s: float, y: float, n: float = 0.0) -> np.ndarray:
-        return self.origin + s * self.along + y * UP + n * self.inward
+        return self.origin + s * self.along + y * self.up + n * self.inward
 
     def rect(self, s0: float, s1: float, y0: float, y1: float) -> Rect:
         """The rectangle [s0, s1] x [y0, y1] in the wall plane; its normal is `inward`."""
-        return Rect(self.point((s0 + s1) / 2, (y0 + y1) / 2), self.along, UP, (s1 - s0) / 2, (y1 - y0) / 2)
+        return Rect(self.point((s0 + s1) / 2, (y0 + y1) / 2), self.along, self.up, (s1 - s0) / 2,
+                    (y1 - y0) / 2)
 
     def box(self, s0: float, s1: float, y0: float, y1: float, n0: float, n1: float) -> Box:
-        rotation = np.stack([self.along, UP, self.inward], axis=1)
+        rotation = np.stack([self.along, self.up, self.inward], axis=1)
         center = self.point((s0 + s1) / 2, (y0 + y1) / 2, (n0 + n1) / 2)
         return Box(center, rotation, [(s1 - s0) / 2, (y1 - y0) / 2, (n1 - n0) / 2])
 
     def local(self, point) -> np.ndarray:
         """(s, y, n) of a world point."""
         offset = np.asarray(point, dtype=np.float64) - self.origin
-        return np.array([offset @ self.along, offset[1], offset @ self.inward])
+        return np.array([offset @ self.along, offset @ self.up, offset @ self.inward])
 
 
 def room_walls(width: float, depth: float, height: float) -> list[Wall]:
@@ -98,7 +108,9 @@ class GlassElement:
 
     `glass` is the (s0, s1, y0, y1) extent of all its panes; `opening` the hole it cuts into an
     outer wall (None for a partition); `sides` the sides (+1 = inward) a camera may view it from;
-    `keepouts` boxes furniture must stay out of (door swings, handles, sills).
+    `keepouts` boxes furniture must stay out of (door swings, handles, sills); `floor_y` the
+    height of the floor it stands on; `side_weights` how often a camera takes each side (None:
+    equally often); `target` whether the camera may aim at it.
     """
 
     kind: str
@@ -111,6 +123,9 @@ class GlassElement:
     exterior: bool
     solids: list[Rect] = field(default_factory=list)
     keepouts: list[Box] = field(default_factory=list)
+    floor_y: float = 0.0
+    side_weights: tuple[float, ...] | None = None
+    target: bool = True
 
 
 class WallSlots:
@@ -144,47 +159,24 @@ class WallSlots:
         return s0
 
 
-@dataclass(eq=False)
-class PaneFactory:
-    """Hands out panes with consecutive ids and the element's glass."""
-
-    glass: GlassMaterial
-    thickness: float
-    next_id: int = 1
-
-    def make(self, kind: str, wall: Wall, s0: float, s1: float, y0: float, y1: float) -> Pane:
-        if self.thickness > 0:  # a slab's edge faces would otherwise lie on the frames' faces
-            s0, s1, y0, y1 = s0 + CLEARANCE, s1 - CLEARANCE, y0 + CLEARANCE, y1 - CLEARANCE
-        pane = Pane(self.next_id, kind, wall.rect(s0, s1, y0, y1), self.glass, self.thickness)
-        self.next_id += 1
-        return pane
-
-
-def sample_glass(config: PanesConfig, rng: np.random.Generator) -> GlassMaterial:
-    """One glass for a whole element: IOR, a green/blue transmittance tint, roughness."""
-    strength = config.tint_strength.sample(rng)
-    hue = rng.uniform(0.0, 1.0)  # 0 = green float glass, 1 = blue-grey
-    tint = (1.0 - strength, 1.0 - strength * 0.3 * hue, 1.0 - strength * (0.6 - 0.5 * hue))
-    return GlassMaterial(ior=config.ior.sample(rng), tint=tuple(float(t) for t in tint),
-                         roughness=config.roughness.sample(rng))
-
-
 def _bottom(y: float) -> float:
     """Solids that would stand on the floor start just above it (no coplanar faces)."""
     return max(y, CLEARANCE)
 
 
-def _handle(wall: Wall, s: float, side: int) -> list[Box]:
-    """A vertical pull bar on side `side` of the glass at s, on two stand-offs short of the glass."""
-    n_bar = (0.06, 0.085) if side > 0 else (-0.085, -0.06)
-    n_post = (CLEARANCE, 0.06) if side > 0 else (-0.06, -CLEARANCE)
-    boxes = [wall.box(s - 0.0125, s + 0.0125, 0.8, 1.5, *n_bar)]
+def handle_boxes(wall: Wall, s: float, side: int, thickness: float = 0.0, floor: float = 0.0) -> list[Box]:
+    """A vertical pull bar on side `side` of glass at s (floor: the door's floor in wall
+    coordinates), on two stand-offs that stop CLEARANCE short of the glass face."""
+    near = thickness / 2 + CLEARANCE
+    n_bar = (0.06 + near, 0.085 + near) if side > 0 else (-0.085 - near, -0.06 - near)
+    n_post = (near, 0.06 + near) if side > 0 else (-0.06 - near, -near)
+    boxes = [wall.box(s - 0.0125, s + 0.0125, floor + 0.8, floor + 1.5, *n_bar)]
     for y in (0.88, 1.42):
-        boxes.append(wall.box(s - 0.008, s + 0.008, y - 0.008, y + 0.008, *n_post))
+        boxes.append(wall.box(s - 0.008, s + 0.008, floor + y - 0.008, floor + y + 0.008, *n_post))
     return boxes
 
 
-def window_band(rng, config: PanesConfig, wall: Wall, slots: WallSlots, panes: PaneFactory,
+def window_band(rng, config: PanesConfig, wall: Wall, slots: WallSlots, glazing: Glazing,
                 max_panes: int, room_height: float) -> GlassElement | None:
     """A row of windows (optionally two rows, split by a transom) in an outer wall."""
     frame, mullion = config.frame_width_m.sample(rng), config.mullion_width_m.sample(rng)
@@ -227,7 +219,9 @@ def window_band(rng, config: PanesConfig, wall: Wall, slots: WallSlots, panes: P
         if transom:
             frames.append(wall.box(cs0, cs1, rows[0][1], rows[1][0], n0, n1))
         for row_y0, row_y1 in rows:
-            element_panes.append(panes.make("window", wall, cs0, cs1, row_y0, row_y1))
+            panes, holders = glazing.glaze("window", wall, cs0, cs1, row_y0, row_y1, depth)
+            element_panes += panes
+            frames += holders
     keepouts = []
     if y0 > 0.1:  # an inside sill under the window
         sill = wall.box(s0 - 0.04, s1 + 0.04, y0 - 0.03, y0, CLEARANCE, n1 + 0.12)
@@ -237,24 +231,47 @@ def window_band(rng, config: PanesConfig, wall: Wall, slots: WallSlots, panes: P
                         (s0, s1, y0, y1), (1,), True, keepouts=keepouts)
 
 
-def glass_door(rng, config: PanesConfig, wall: Wall, slots: WallSlots, panes: PaneFactory,
-               max_panes: int, room_height: float) -> GlassElement | None:
-    """One or two framed glass door leaves from the floor, with kick rails and pull handles."""
+def glazed_grid(glazing: Glazing, kind: str, wall: Wall, s0: float, s1: float, y0: float, y1: float,
+                columns: int, rows: int, frame: float, mullion: float, depth: float
+                ) -> tuple[list[Pane], list[Box]]:
+    """A framed grid of `columns` x `rows` equal panes on [s0, s1] x [y0, y1] of `wall`: a frame of
+    face width `frame` around it, mullions between columns (full height) and transoms between rows
+    (one per column, so that no two bars overlap), all `depth` deep across the glass."""
+    n0, n1 = -depth / 2, depth / 2
+    gs0, gs1, gy0, gy1 = s0 + frame, s1 - frame, y0 + frame, y1 - frame
+    frames = [wall.box(s0, s1, y0, gy0, n0, n1), wall.box(s0, s1, gy1, y1, n0, n1),
+              wall.box(s0, gs0, gy0, gy1, n0, n1), wall.box(gs1, s1, gy0, gy1, n0, n1)]
+    width = (gs1 - gs0 - (columns - 1) * mullion) / columns
+    height = (gy1 - gy0 - (rows - 1) * mullion) / rows
+    panes = []
+    for column in range(columns):
+        cs0 = gs0 + column * (width + mullion)
+        if column < columns - 1:
+            frames.append(wall.box(cs0 + width, cs0 + width + mullion, gy0, gy1, n0, n1))
+        for row in range(rows):
+            ry0 = gy0 + row * (height + mullion)
+            if row < rows - 1:
+                frames.append(wall.box(cs0, cs0 + width, ry0 + height, ry0 + height + mullion, n0, n1))
+            new, holders = glazing.glaze(kind, wall, cs0, cs0 + width, ry0, ry0 + height, depth)
+            panes += new
+            frames += holders
+    return panes, frames
+
+
+def door_leaves(rng, config: PanesConfig, wall: Wall, s0: float, leaves: int, width: float,
+                height: float, glazing: Glazing, sides: tuple[int, ...]
+                ) -> tuple[list[Pane], list[Box], tuple[float, float, float, float]]:
+    """Framed glass door leaves side by side from s0 on the floor (kick rails, pull handles on
+    `sides`): (panes, frames, (s0, s1, frame width, kick rail height))."""
     frame, depth = config.frame_width_m.sample(rng), config.frame_depth_m.sample(rng)
-    leaves = min(config.door_leaves.sample(rng), max_panes)
-    width = config.door_width_m.sample(rng)
-    height = min(config.door_height_m.sample(rng), room_height - frame - 0.1)
     kick = rng.uniform(0.05, 0.25)
     total = 2 * frame + leaves * width + (leaves - 1) * frame
-    s0 = slots.place(rng, wall, total)
-    if s0 is None:
-        return None
     s1 = s0 + total
     n0, n1 = -depth / 2, depth / 2
     frames = [wall.box(s0, s1, height, height + frame, n0, n1),
               wall.box(s0, s0 + frame, CLEARANCE, height, n0, n1),
               wall.box(s1 - frame, s1, CLEARANCE, height, n0, n1)]
-    element_panes = []
+    panes = []
     hinge_left = bernoulli(rng, 0.5)
     for leaf in range(leaves):
         ls0 = s0 + frame + leaf * (width + frame)
@@ -262,29 +279,126 @@ def glass_door(rng, config: PanesConfig, wall: Wall, slots: WallSlots, panes: Pa
         if leaf < leaves - 1:
             frames.append(wall.box(ls1, ls1 + frame, CLEARANCE, height, n0, n1))
         frames.append(wall.box(ls0, ls1, CLEARANCE, kick, n0, n1))
-        element_panes.append(panes.make("door", wall, ls0, ls1, kick, height))
+        leaf_panes, holders = glazing.glaze("door", wall, ls0, ls1, kick, height, depth)
+        panes += leaf_panes
+        frames += holders
         closing_left = (leaf == 1) if leaves == 2 else not hinge_left
-        frames.extend(_handle(wall, ls0 + 0.08 if closing_left else ls1 - 0.08, +1))
+        for side in sides:
+            frames.extend(handle_boxes(wall, ls0 + 0.08 if closing_left else ls1 - 0.08, side,
+                                       glazing.thickness))
+    return panes, frames, (s0, s1, frame, kick)
+
+
+def glass_door(rng, config: PanesConfig, wall: Wall, slots: WallSlots, glazing: Glazing,
+               max_panes: int, room_height: float) -> GlassElement | None:
+    """One or two framed glass door leaves from the floor, with kick rails and pull handles."""
+    leaves = min(config.door_leaves.sample(rng), max_panes)
+    width = config.door_width_m.sample(rng)
+    height = min(config.door_height_m.sample(rng), room_height - config.frame_width_m.hi - 0.1)
+    total = 2 * config.frame_width_m.hi + leaves * width + (leaves - 1) * config.frame_width_m.hi
+    s0 = slots.place(rng, wall, total)
+    if s0 is None:
+        return None
+    panes, frames, (_, s1, frame, kick) = door_leaves(rng, config, wall, s0, leaves, width, height,
+                                                      glazing, (1,))
     swing = wall.box(s0, s1, 0.0, height, CLEARANCE, min(width, 1.2))
-    return GlassElement("door", wall, element_panes, frames, (s0 + frame, s1 - frame, kick, height),
+    return GlassElement("door", wall, panes, frames, (s0 + frame, s1 - frame, kick, height),
                         (s0, s1, 0.0, height + frame), (1,), True, keepouts=[swing])
 
 
-def partition(rng, config: PanesConfig, width: float, depth: float, height: float, slots: WallSlots,
-              panes: PaneFactory, max_panes: int) -> GlassElement | None:
-    """A floor-to-ceiling glass wall across the room (plane z = const or x = const).
+@dataclass(frozen=True)
+class PartitionStyle:
+    """How a glass wall is framed: butt-jointed (frameless) or with frames and mullions."""
+
+    frameless: bool
+    frame: float
+    mullion: float
+    frame_depth: float
+
+    @staticmethod
+    def sample(rng: np.random.Generator, config: PanesConfig) -> "PartitionStyle":
+        frameless = bernoulli(rng, config.partition_frameless_probability)
+        if frameless:
+            return PartitionStyle(True, 0.03, 0.0, 0.06)
+        return PartitionStyle(False, config.frame_width_m.sample(rng), config.mullion_width_m.sample(rng),
+                              config.frame_depth_m.sample(rng))
+
+
+def glazed_wall(rng, config: PanesConfig, wall: Wall, height: float, glazing: Glazing, max_panes: int,
+                fill: bool = False, allow_door: bool = True, sides: tuple[int, ...] = (1, -1),
+                style: PartitionStyle | None = None) -> GlassElement | None:
+    """A floor-to-`height` glass wall in `wall`'s plane over s in [0, wall.length].
 
     A glass section of panes (with mullions, or butt-jointed), solid wall beside it where it does
-    not span the room, optionally on a solid base, optionally with one pane as a door leaf.
+    not span the wall (or always spanning it with `fill`), optionally on a solid base, optionally
+    with one or two neighbouring panes as door leaves (`panes.door_leaves`). Its `solids` are the
+    solid pieces of the plane.
     """
-    across_x = bernoulli(rng, 0.5)  # True: plane z = c spanning x; False: plane x = c spanning z
+    span = wall.length
+    style = style or PartitionStyle.sample(rng, config)
+    frameless, frame, mullion, frame_depth = style.frameless, style.frame, style.mullion, style.frame_depth
+    count = min(config.partition_panes.sample(rng), max_panes)
+    pane_width = config.partition_pane_width_m.sample(rng)
+    has_base = bernoulli(rng, config.partition_base_probability)
+    base = config.partition_base_height_m.sample(rng) if has_base else 0.0
+    door = (allow_door and count >= 2 and base == 0.0 and bernoulli(rng, config.partition_door_probability))
+    usable = span - 2 * CLEARANCE
+    section = 2 * frame + count * pane_width + (count - 1) * mullion
+    if fill or section > usable or usable - section < 0.4:  # fill the whole span
+        count = max(1, min(count, int((usable - 2 * frame + mullion) // (0.3 + mullion))))
+        pane_width = (usable - 2 * frame - (count - 1) * mullion) / count
+        if pane_width < 0.3:
+            return None
+        s0 = CLEARANCE
+    else:
+        s0 = float(rng.choice([CLEARANCE, rng.uniform(0.4, usable - section), usable - section + CLEARANCE]))
+    s1 = s0 + 2 * frame + count * pane_width + (count - 1) * mullion
+    n0, n1 = -frame_depth / 2, frame_depth / 2
+    gy0, gy1 = base + frame, height - frame
+    frames = [wall.box(s0, s1, _bottom(base), gy0, n0, n1), wall.box(s0, s1, gy1, height - CLEARANCE, n0, n1),
+              wall.box(s0, s0 + frame, gy0, gy1, n0, n1), wall.box(s1 - frame, s1, gy0, gy1, n0, n1)]
+    solids = [wall.rect(a, b, 0.0, height) for a, b in ((0.0, s0), (s1, span)) if b - a > 0.01]
+    if base > 0:
+        solids.append(wall.rect(s0, s1, 0.0, base))
+    leaves = min(config.door_leaves.sample(rng), count) if door else 0
+    first_door = int(rng.integers(count - leaves + 1)) if door else -1
+    element_panes, keepouts = [], []
+    for index in range(count):
+        ps0 = s0 + frame + index * (pane_width + mullion)
+        ps1 = ps0 + pane_width
+        if index < count - 1 and mullion > 0:
+            frames.append(wall.box(ps1, ps1 + mullion, gy0, gy1, n0, n1))
+        leaf = index - first_door if door and first_door <= index < first_door + leaves else -1
+        kind = "door" if leaf >= 0 else "partition"
+        panes, holders = glazing.glaze(kind, wall, ps0, ps1, gy0, gy1, None if frameless else frame_depth,
+                                       frameless=frameless)
+        element_panes += panes
+        frames += holders
+        if kind == "door":  # pull handles at the closing edge (where the two leaves meet)
+            handle_s = ps0 + 0.08 if leaves == 2 and leaf == 1 else ps1 - 0.08
+            for side in (1, -1):
+                frames.extend(handle_boxes(wall, handle_s, side, glazing.thickness))
+            keepouts.append(wall.box(ps0, ps1, 0.0, gy1, -min(pane_width, 1.2), min(pane_width, 1.2)))
+    keepouts.append(wall.box(0.0, span, 0.0, height, -0.15, 0.15))
+    return GlassElement("partition", wall, element_panes, frames, (s0 + frame, s1 - frame, gy0, gy1), None,
+                        sides, False, solids=solids, keepouts=keepouts, floor_y=float(wall.origin[1]))
+
+
+def partition(rng, config: PanesConfig, width: float, depth: float, height: float, slots: WallSlots,
+              glazing: Glazing, max_panes: int, across_x: bool | None = None,
+              positions: tuple[float, float] = (0.35, 0.65)) -> GlassElement | None:
+    """A floor-to-ceiling glass wall across the room (plane z = const or x = const) whose ends
+    land on solid stretches of the side walls; `positions` bounds where, as fractions of the room
+    extent across it (None: either orientation)."""
+    if across_x is None:
+        across_x = bernoulli(rng, 0.5)  # True: plane z = c spanning x; False: plane x = c spanning z
     span, room_extent = (width, depth) if across_x else (depth, width)
     if room_extent < 3.0:
         return None
     walls = {wall.name: wall for wall in slots.walls}
     position = None
     for _ in range(6):  # its ends must not land on a window or door of the side walls
-        candidate = rng.uniform(0.35, 0.65) * room_extent
+        candidate = rng.uniform(*positions) * room_extent
         ends = (("east", candidate), ("west", depth - candidate)) if across_x else \
                (("south", candidate), ("north", width - candidate))
         if all(any(a <= s - 0.3 <= b for a, b in slots.free(walls[name], 0.6)) for name, s in ends):
@@ -298,72 +412,35 @@ def partition(rng, config: PanesConfig, width: float, depth: float, height: floa
         wall = Wall("partition", np.array([0.0, 0.0, position]), np.array([1.0, 0.0, 0.0]), span, height)
     else:
         wall = Wall("partition", np.array([position, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), span, height)
-    frameless = bernoulli(rng, config.partition_frameless_probability)
-    frame = 0.03 if frameless else config.frame_width_m.sample(rng)
-    mullion = 0.0 if frameless else config.mullion_width_m.sample(rng)
-    frame_depth = 0.06 if frameless else config.frame_depth_m.sample(rng)
-    count = min(config.partition_panes.sample(rng), max_panes)
-    pane_width = config.partition_pane_width_m.sample(rng)
-    has_base = bernoulli(rng, config.partition_base_probability)
-    base = config.partition_base_height_m.sample(rng) if has_base else 0.0
-    door = count >= 2 and base == 0.0 and bernoulli(rng, config.partition_door_probability)
-    usable = span - 2 * CLEARANCE
-    section = 2 * frame + count * pane_width + (count - 1) * mullion
-    if section > usable or usable - section < 0.4:  # fill the whole span
-        pane_width = (usable - 2 * frame - (count - 1) * mullion) / count
-        if pane_width < 0.3:
-            return None
-        s0 = CLEARANCE
-    else:
-        s0 = float(rng.choice([CLEARANCE, rng.uniform(0.4, usable - section), usable - section + CLEARANCE]))
-    s1 = s0 + 2 * frame + count * pane_width + (count - 1) * mullion
-    n0, n1 = -frame_depth / 2, frame_depth / 2
-    rail = frame
-    gy0, gy1 = base + rail, height - rail
-    frames = [wall.box(s0, s1, _bottom(base), gy0, n0, n1), wall.box(s0, s1, gy1, height - CLEARANCE, n0, n1),
-              wall.box(s0, s0 + frame, gy0, gy1, n0, n1), wall.box(s1 - frame, s1, gy0, gy1, n0, n1)]
-    solids = [wall.rect(a, b, 0.0, height) for a, b in ((0.0, s0), (s1, span)) if b - a > 0.01]
-    if base > 0:
-        solids.append(wall.rect(s0, s1, 0.0, base))
-    door_index = int(rng.integers(count)) if door else -1
-    element_panes, keepouts = [], []
-    for index in range(count):
-        ps0 = s0 + frame + index * (pane_width + mullion)
-        ps1 = ps0 + pane_width
-        if index < count - 1 and mullion > 0:
-            frames.append(wall.box(ps1, ps1 + mullion, gy0, gy1, n0, n1))
-        kind = "door" if index == door_index else "partition"
-        element_panes.append(panes.make(kind, wall, ps0, ps1, gy0, gy1))
-        if kind == "door":
-            for side in (1, -1):
-                frames.extend(_handle(wall, ps1 - 0.08, side))
-            keepouts.append(wall.box(ps0, ps1, 0.0, gy1, -min(pane_width, 1.2), min(pane_width, 1.2)))
-    keepouts.append(wall.box(0.0, span, 0.0, height, -0.15, 0.15))
-    return GlassElement("partition", wall, element_panes, frames, (s0 + frame, s1 - frame, gy0, gy1), None,
-                        (1, -1), False, solids=solids, keepouts=keepouts)
+    return glazed_wall(rng, config, wall, height, glazing, max_panes)
 
 
-def build_elements(rng: np.random.Generator, config: PanesConfig, width: float, depth: float,
-                   height: float, walls: list[Wall]) -> list[GlassElement]:
-    """Glass elements until the sampled pane count is used up (bounded tries, at least one pane)."""
+def build_elements(rng: np.random.Generator, glazing: Glazing, width: float, depth: float,
+                   height: float, walls: list[Wall], kinds=None, slots: WallSlots | None = None,
+                   elements: list[GlassElement] | None = None) -> list[GlassElement]:
+    """Glass elements until the sampled pane count is used up (bounded tries, at least one pane).
+
+    kinds: a Choice of element kinds overriding `panes.elements` (e.g. windows only); slots and
+    elements: what earlier steps already placed (the result then extends `elements`).
+    """
+    config = glazing.config
     budget = config.count.sample(rng)
-    slots = WallSlots(walls)
-    factory = PaneFactory(sample_glass(config, rng), config.thickness_m.sample(rng))
-    elements: list[GlassElement] = []
+    slots = slots or WallSlots(walls)
+    elements = [] if elements is None else list(elements)
     for _ in range(16):
         if budget <= 0:
             break
-        kind = config.elements.sample(rng)
-        factory.glass = sample_glass(config, rng)
+        kind = (kinds or config.elements).sample(rng)
+        glazing.new_element()
         if kind == "partition":
             if any(e.kind == "partition" for e in elements):
                 continue
-            element = partition(rng, config, width, depth, height, slots, factory, budget)
+            element = partition(rng, config, width, depth, height, slots, glazing, budget)
         else:
             build = window_band if kind == "window_band" else glass_door
             element = None
             for index in rng.permutation(len(walls)):
-                element = build(rng, config, walls[int(index)], slots, factory, budget, height)
+                element = build(rng, config, walls[int(index)], slots, glazing, budget, height)
                 if element is not None:
                     break
         if element is not None:
@@ -377,7 +454,7 @@ def build_elements(rng: np.random.Generator, config: PanesConfig, width: float, 
                   wall.box(s0, s0 + span, 2.1, 2.15, -0.04, 0.04),
                   wall.box(s0, s0 + 0.05, 0.9, 2.1, -0.04, 0.04),
                   wall.box(s0 + span - 0.05, s0 + span, 0.9, 2.1, -0.04, 0.04)]
-        pane = factory.make("window", wall, s0 + 0.05, s0 + span - 0.05, 0.9, 2.1)
+        pane = glazing.pane("window", wall, s0 + 0.05, s0 + span - 0.05, 0.9, 2.1)
         glass = (s0 + 0.05, s0 + span - 0.05, 0.9, 2.1)
         elements.append(GlassElement("window_band", wall, [pane], frames, glass, (s0, s0 + span, 0.85, 2.15),
                                      (1,), True))

@@ -1,0 +1,155 @@
+"""Glass behind glass: a room crossed by parallel glazed partitions (doors, double doors) and
+glass display cases on plinths (closed slabs on every side and on top).
+
+Labels need nothing special (the first pane a ray meets is the pixel's pane); the builder makes
+sure of the hard case by accepting only camera views in which enough rays cross two panes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synthglass.config import Choice, FamilyConfig, LayeredConfig
+from synthglass.scene.furniture import boxes_overlap
+from synthglass.scene.glazing import Glazing
+from synthglass.scene.materials import Palette
+from synthglass.scene.room import GlassElement, Wall, WallSlots, build_elements, partition, room_walls
+from synthglass.scene.sampling import CLEARANCE, yaw_rotation
+from synthglass.scene.site import finish_scene, room_shell, room_site, start_scene
+from synthglass.scene.types import Box, Scene, Surface
+from synthglass.scene.visibility import GlassView
+
+# Least fraction of the camera's view in which a ray crosses two panes.
+MIN_LAYERED_FRACTION = 0.03
+
+
+def display_case(glazing: Glazing, config: LayeredConfig, rng: np.random.Generator, base: np.ndarray,
+                 yaw: float, size: tuple[float, float, float, float], number: int
+                 ) -> tuple[list[GlassElement], Box, Box]:
+    """A glass case on a plinth standing at floor point `base`, turned by `yaw`; size = (width,
+    depth, glass height, plinth height). Four vertical slabs (front and back span the width, the
+    sides fit between them) and a lid resting on them, each CLEARANCE from its neighbours.
+
+    Returns the faces as elements (the lid is no camera target), the plinth and the interior.
+    """
+    width, depth, glass_height, plinth = size
+    glazing.new_element(slab=True, thickness=config.case_thickness_m.sample(rng))
+    t = glazing.thickness
+    rotation = yaw_rotation(yaw)
+    x_axis, z_axis = rotation[:, 0], rotation[:, 2]
+    bottom, top = plinth + CLEARANCE, plinth + glass_height
+    # (origin, along, length, s0, s1) of each face; inward = along x up points out of the case.
+    faces = [
+        (base - width / 2 * x_axis + (depth / 2 - t / 2) * z_axis, x_axis, width, 0.0, width),
+        (base + width / 2 * x_axis - (depth / 2 - t / 2) * z_axis, -x_axis, width, 0.0, width),
+        (base + (width / 2 - t / 2) * x_axis + depth / 2 * z_axis, -z_axis, depth, t + CLEARANCE,
+         depth - t - CLEARANCE),
+        (base - (width / 2 - t / 2) * x_axis - depth / 2 * z_axis, z_axis, depth, t + CLEARANCE,
+         depth - t - CLEARANCE),
+    ]
+    elements = []
+    for origin, along, length, s0, s1 in faces:
+        wall = Wall(f"case{number}", origin, along, length, top)
+        pane = glazing.pane("display_case", wall, s0, s1, bottom, top)
+        elements.append(GlassElement("display_case", wall, [pane], [], (s0, s1, bottom, top), None, (1,),
+                                     False, floor_y=float(base[1])))
+    corner = base + [0.0, top + CLEARANCE + t / 2, 0.0] - width / 2 * x_axis - depth / 2 * z_axis
+    lid = Wall(f"case{number}_lid", corner, x_axis, width, depth, up=z_axis)
+    elements.append(GlassElement("display_case", lid, [glazing.pane("display_case", lid, 0.0, width, 0.0,
+                                                                    depth)],
+                                 [], (0.0, width, 0.0, depth), None, (1, -1), False, floor_y=float(base[1]),
+                                 target=False))
+    plinth_box = Box(base + [0.0, (plinth + CLEARANCE) / 2, 0.0], rotation,
+                     [width / 2 - CLEARANCE, (plinth - CLEARANCE) / 2, depth / 2 - CLEARANCE])
+    # The space inside the glass (a camera may not stand there).
+    interior = Box(base + [0.0, (plinth + top) / 2, 0.0], rotation,
+                   [width / 2 - t - 0.01, (top - plinth) / 2, depth / 2 - t - 0.01])
+    return elements, plinth_box, interior
+
+
+def exhibits(rng: np.random.Generator, palette: Palette, plinth: Box, glass_height: float,
+             number: int) -> list[Surface]:
+    """One to three small objects standing side by side on a plinth (category "furniture")."""
+    surfaces = []
+    top = plinth.center[1] + plinth.half_extents[1]
+    count = int(rng.integers(1, 4))
+    slot = 2 * plinth.half_extents[0] / count
+    for k in range(count):
+        half = np.array([min(rng.uniform(0.03, 0.09), 0.4 * slot), 0.0, min(rng.uniform(0.03, 0.09),
+                                                                              0.8 * plinth.half_extents[2])])
+        half[1] = min(rng.uniform(0.05, 0.2), 0.4 * glass_height)
+        local = np.array([-plinth.half_extents[0] + (k + 0.5) * slot, 0.0, 0.0])
+        center = plinth.center + plinth.rotation @ local
+        center[1] = top + CLEARANCE + half[1]
+        material = palette.plastic[k % len(palette.plastic)]
+        surfaces.append(Surface(f"exhibit{number}_{k}", Box(center, plinth.rotation, half), material,
+                                "furniture"))
+    return surfaces
+
+
+def _accept(view: GlassView) -> bool:
+    return view.layered >= MIN_LAYERED_FRACTION
+
+
+def build_layered_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+    """A room with parallel glazed partitions and display cases; the camera looks through two."""
+    streams, palette, glazing = start_scene(config, rng)
+    layout, spec = streams.layout, config.layered
+    width, depth, height = (config.room.width_m.sample(layout), config.room.depth_m.sample(layout),
+                            config.room.height_m.sample(layout))
+    walls = room_walls(width, depth, height)
+    slots = WallSlots(walls)
+    across_x = depth >= width  # partitions cross the longer extent, one behind the other
+    extent = depth if across_x else width
+    elements: list[GlassElement] = []
+    layers = spec.layers.sample(layout)
+    gaps = [spec.layer_gap_m.sample(layout) for _ in range(max(layers - 1, 0))]
+    position = layout.uniform(1.2, max(1.2, extent - 1.2 - sum(gaps)))
+    for index in range(layers):
+        if position > extent - 1.0:
+            break
+        glazing.new_element()
+        fraction = position / extent
+        element = partition(layout, config.panes, width, depth, height, slots, glazing, 12, across_x,
+                            (fraction, fraction))
+        if element is not None:
+            elements.append(element)
+        position += gaps[index] if index < len(gaps) else 0.0
+    partitions = list(elements)
+
+    surfaces, volumes, keepouts = [], [], []
+    for number in range(spec.display_cases.sample(layout)):
+        size = (spec.case_width_m.sample(layout), spec.case_depth_m.sample(layout),
+                min(spec.case_height_m.sample(layout), height - 0.6), spec.plinth_height_m.sample(layout))
+        reach = np.hypot(size[0], size[1]) / 2 + 0.5  # the case and room to walk around it
+        if min(width, depth) < 2 * reach + 0.4:
+            continue
+        blocked = [keepout for element in partitions for keepout in element.keepouts + element.frames]
+        for _ in range(8):
+            yaw = float(layout.choice([0.0, np.pi / 2]) + layout.uniform(-0.4, 0.4))
+            base = np.array([layout.uniform(reach + 0.2, width - reach - 0.2), 0.0,
+                             layout.uniform(reach + 0.2, depth - reach - 0.2)])
+            footprint = Box(base + [0.0, 1.0, 0.0], yaw_rotation(yaw), [size[0] / 2 + 0.5, 1.0,
+                                                                        size[1] / 2 + 0.5])
+            if not any(boxes_overlap(footprint, other) for other in blocked + keepouts):
+                break
+        else:
+            continue
+        case, plinth, volume = display_case(glazing, spec, layout, base, yaw, size, number)
+        elements += case
+        volumes.append(volume)
+        keepouts.append(footprint)
+        surfaces.append(Surface(f"plinth{number}", plinth, palette.wood, "shell"))
+        if config.randomize.distractors and config.furniture.enabled:
+            surfaces += exhibits(streams.distractors, palette, plinth, size[2], number)
+
+    windows = Choice.of(window_band=0.7, door=0.3)
+    elements = build_elements(layout, glazing, width, depth, height, walls, windows, slots, elements)
+    surfaces = room_shell(width, depth, height, walls, elements, palette) + surfaces
+    site = room_site(width, depth, height, elements, surfaces, config, streams.exterior)
+    site.obstacles += [Box(k.center, k.rotation, k.half_extents - [0.3, 0.0, 0.3]) for k in keepouts]
+    site.blockers += volumes
+    if len(partitions) >= 2 or volumes:
+        site.accept = _accept
+    site.info.update(layers=len(partitions), display_cases=len(volumes))
+    return finish_scene(config, streams, palette, glazing, site, "layered")
