@@ -186,8 +186,10 @@ def test_eval_on_renders_groups_by_scene_family(pretrained, rendered, tmp_path):
     assert main(["eval", "--ckpt", str(pretrained / "best.pt"), "--data", str(rendered), "--split", "all",
                  "--out", str(report_path), "--threads", "2"]) == 0
     report = json.loads(report_path.read_text())
-    assert report["group_by"] == "scene family" and list(report["groups"]) == ["default"]
+    families = sorted({json.loads(meta.read_text())["scene"] for meta in rendered.glob("0*/meta.json")})
+    assert report["group_by"] == "scene family" and sorted(report["groups"]) == families
     assert report["overall"]["images"] == 8
+    assert sum(group["images"] for group in report["groups"].values()) == 8
 
 
 def test_predict_writes_mask_depth_planes_overlay_and_points(pretrained, real_root, tmp_path):
