@@ -82,12 +82,20 @@ def test_rerun_redoes_nothing_and_extends(reference_run, tmp_path):
 def test_killed_run_resumes_to_the_uninterrupted_result(reference_run, tmp_path):
     run = tmp_path / "killed"
     command = [sys.executable, "-m", "synthglass", "render", "--n", "3", "--seed", "7", "--out", str(run), *TINY]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 300
-    while not (run / "000000").is_dir() and time.time() < deadline and process.poll() is None:
-        time.sleep(0.05)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
+    # SIGKILL at several moments: start-up, mid-render, right after a sample appeared.
+    rng = np.random.default_rng(0)
+    for wait_for_sample in (False, True, False, True):
+        before = len(list(run.glob("0*"))) if run.exists() else 0
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.time() + (300 if wait_for_sample else rng.uniform(0.5, 4.0))
+        while time.time() < deadline and process.poll() is None:
+            if wait_for_sample and len(list(run.glob("0*"))) > before:
+                break
+            time.sleep(0.02)
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        for folder in run.glob("0*") if run.exists() else []:  # what exists is complete
+            assert sorted(p.name for p in folder.iterdir()) == sorted(SAMPLE_FILES)
     synthglass(*command[3:])
     assert sorted(p.name for p in run.iterdir() if not p.name.startswith(".")) == sorted(
         p.name for p in reference_run.iterdir() if not p.name.startswith(".")
