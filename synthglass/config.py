@@ -181,6 +181,10 @@ class RoomConfig:
     depth_m: Range = knob(Range(4.0, 12.0), "room extent along z", 2.0, 200.0)
     height_m: Range = knob(Range(2.5, 3.6), "floor to ceiling", 2.0, 50.0)
 
+    def sample(self, rng) -> tuple[float, float, float]:
+        """(width, depth, height) of one room, drawn in that order from `rng`."""
+        return self.width_m.sample(rng), self.depth_m.sample(rng), self.height_m.sample(rng)
+
 
 @dataclass(frozen=True)
 class PanesConfig:

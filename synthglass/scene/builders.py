@@ -29,8 +29,7 @@ def build_room_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
     scenery outside, day or night lighting, and a camera aimed at the glass."""
     streams, palette, glazing = start_scene(config, rng)
     layout = streams.layout
-    width, depth, height = (config.room.width_m.sample(layout), config.room.depth_m.sample(layout),
-                            config.room.height_m.sample(layout))
+    width, depth, height = config.room.sample(layout)
     walls = room_walls(width, depth, height)
     elements = build_elements(layout, glazing, width, depth, height, walls)
     surfaces = room_shell(width, depth, height, walls, elements, palette)

@@ -75,8 +75,7 @@ def build_meeting_room_scene(config: FamilyConfig, rng: np.random.Generator) -> 
     """An open-plan room with one or two glass boxes, windows in its outer walls."""
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.meeting_room
-    width, depth, height = (config.room.width_m.sample(layout), config.room.depth_m.sample(layout),
-                            config.room.height_m.sample(layout))
+    width, depth, height = config.room.sample(layout)
     walls = room_walls(width, depth, height)
     elements, surfaces, lamp_areas, keepouts, lamp_avoid = [], [], [], [], []
     footprints: list[tuple[float, float, float, float]] = []

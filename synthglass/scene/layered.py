@@ -95,8 +95,7 @@ def build_layered_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene
     """A room with parallel glazed partitions and display cases; the camera looks through two."""
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.layered
-    width, depth, height = (config.room.width_m.sample(layout), config.room.depth_m.sample(layout),
-                            config.room.height_m.sample(layout))
+    width, depth, height = config.room.sample(layout)
     walls = room_walls(width, depth, height)
     slots = WallSlots(walls)
     across_x = depth >= width  # partitions cross the longer extent, one behind the other

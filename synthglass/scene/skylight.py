@@ -148,8 +148,7 @@ def build_skylight_scene(config: FamilyConfig, rng: np.random.Generator) -> Scen
     """A room whose ceiling has skylights, a glass ceiling or a lantern, and maybe windows."""
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.skylight
-    width, depth, height = (config.room.width_m.sample(layout), config.room.depth_m.sample(layout),
-                            config.room.height_m.sample(layout))
+    width, depth, height = config.room.sample(layout)
     kind = spec.kind.sample(layout)
     openings = _openings(layout, spec, kind, width, depth)
     elements, rects = ceiling_glazing(glazing, config, layout, kind, openings, height, "skylight")
