@@ -13,6 +13,8 @@ panes:
   sticker_probability: 0.05
   frame_profile: {box: 0.4, patch: 0.6}
 camera:
+  multi_plane_probability: 0.8
+  multi_plane_min: [2, 5]
   distance_to_glass_m: [0.3, 12.0]
   oblique_angle_deg: [-60.0, 60.0]
   pitch_handheld_deg: [-25.0, 35.0]

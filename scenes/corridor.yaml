@@ -5,9 +5,9 @@
 family: corridor
 builder: corridor
 description: >-
-  A long corridor with rooms behind glazed walls (partitions with doors, frosted bands, stickers) on one
-  or both sides, glass doors at its far end; cameras often look along it (glass nearly parallel to
-  the optical axis, depths to 20+ m).
+  A long corridor with rooms behind glazed walls (partitions with doors, frosted bands, stickers; often
+  set back in niches, parallel planes) on one or both sides, glass doors at its far end; cameras often
+  look along it (glass nearly parallel to the optical axis, depths to 20+ m).
 panes:
   count: [4, 28]
   partition_panes: [1, 4]
@@ -19,6 +19,8 @@ panes:
   dirt_probability: 0.1
   frame_profile: {box: 0.6, beaded: 0.3, patch: 0.1}
 camera:
+  multi_plane_probability: 0.85
+  multi_plane_min: [2, 4]
   distance_to_glass_m: [0.2, 3.0]
   oblique_angle_deg: [-80.0, 80.0]
   yaw_jitter_deg: [-25.0, 25.0]
@@ -27,3 +29,5 @@ furniture:
   count: [3, 12]
 lighting:
   mode: {day: 0.45, overcast: 0.1, night: 0.45}
+corridor:
+  setback_probability: 0.75

@@ -23,7 +23,9 @@ exterior:
   buildings: [3, 10]
   trees: [0, 6]
 camera:
+  multi_plane_probability: 0.8
+  multi_plane_min: [3, 8]
   distance_to_glass_m: [0.5, 12.0]
   oblique_angle_deg: [-65.0, 65.0]
 lighting:
-  mode: {day: 0.5, overcast: 0.15, night: 0.35}
+  mode: {day: 0.45, overcast: 0.15, night: 0.4}

@@ -35,13 +35,28 @@ camera:
   # rotation about the optical axis
   roll_deg: [-3.0, 3.0]
   # how far from the centre of the aimed glass the aim point lies, as a fraction of its half width
-  # and half height
+  # and half height (a multi-plane view's point on the second plane: from that pane's point nearest
+  # to the aim point)
   aim_extent: [0.0, 0.8]
   # the optical axis runs along the aimed glass's plane (down a corridor, along a facade) instead of
   # towards the aim point (probability in [0, 1])
   along_glass_probability: 0.0
   # least fraction of the image that glass (ignoring occluders) must cover
   min_glass_fraction: 0.03
+  # the view must show several glass planes (corner, oblique and along-the-wall views): enough
+  # distinct planes are the first hit of the visibility test's grid of rays, and the camera steps
+  # back from a chord between the aim point and a point on a pane of another plane so that both are
+  # in view (under ceiling glass it turns towards that pane instead); demanded only where the scene
+  # has several planes, and of the first multi_plane_attempts draws (probability in [0, 1])
+  multi_plane_probability: 0.6
+  # distinct glass planes a view that must show several shows at least (one fewer after each equal
+  # share of multi_plane_attempts, down to 2; never more than the scene has)
+  multi_plane_min: [2, 3]
+  # how far the optical axis of such a view under ceiling glass turns from the aim point towards the
+  # other plane's pane (0: not at all, 1: straight at it)
+  second_aim_weight: [0.3, 0.7]
+  # camera draws that demand several planes; later draws accept a view of one plane
+  multi_plane_attempts: 40
   # camera draws before falling back to a square-on view
   max_attempts: 64
 

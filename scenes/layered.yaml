@@ -25,5 +25,7 @@ panes:
 lighting:
   mode: {day: 0.4, overcast: 0.15, night: 0.45}
 camera:
+  multi_plane_probability: 0.7
+  multi_plane_min: [2, 4]
   distance_to_glass_m: [0.07, 4.0]
   oblique_angle_deg: [-40.0, 40.0]

@@ -26,3 +26,6 @@ furniture:
   kinds: {table: 0.35, chair: 0.3, cabinet: 0.1, shelf: 0.05, person: 0.1, plant: 0.1}
 lighting:
   mode: {day: 0.45, overcast: 0.15, night: 0.4}
+camera:
+  multi_plane_probability: 0.8
+  multi_plane_min: [2, 4]

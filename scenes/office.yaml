@@ -12,7 +12,7 @@ room:
   depth_m: [6.0, 14.0]
   height_m: [2.6, 3.4]
 panes:
-  count: [2, 10]
+  count: [4, 24]
   elements: {window_band: 0.75, door: 0.05, partition: 0.2}
   window_panes: [2, 6]
   window_full_height_probability: 0.45
@@ -28,7 +28,9 @@ furniture:
   count: [6, 16]
   kinds: {table: 0.3, chair: 0.25, shelf: 0.1, cabinet: 0.15, person: 0.1, plant: 0.1}
 lighting:
-  mode: {day: 0.5, overcast: 0.15, night: 0.35}
+  mode: {day: 0.45, overcast: 0.15, night: 0.4}
   lights_on_by_day_probability: 0.8
 exterior:
   trees: [0, 8]
+camera:
+  multi_plane_probability: 0.7

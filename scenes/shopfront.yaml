@@ -18,6 +18,7 @@ panes:
   dirt_probability: 0.05
   tint_strength: [0.0, 0.1]
 camera:
+  multi_plane_probability: 0.3
   min_glass_fraction: 0.08
   height_mode: {handheld: 0.7, robot: 0.3}
   distance_to_glass_m: [0.3, 14.0]

@@ -14,9 +14,10 @@ room:
 panes:
   count: [1, 4]
 camera:
+  multi_plane_probability: 0.7
   pitch_handheld_deg: [0.0, 70.0]
   pitch_robot_deg: [5.0, 75.0]
   oblique_angle_deg: [-60.0, 60.0]
   distance_to_glass_m: [0.5, 6.0]
 lighting:
-  mode: {day: 0.5, overcast: 0.2, night: 0.3}
+  mode: {day: 0.45, overcast: 0.2, night: 0.35}

@@ -14,6 +14,8 @@ panes:
   frosted_band_probability: 0.0
   dirt_probability: 0.1
 camera:
+  multi_plane_probability: 0.8
+  multi_plane_min: [2, 5]
   distance_to_glass_m: [0.3, 8.0]
   oblique_angle_deg: [-75.0, 75.0]
   pitch_handheld_deg: [-25.0, 30.0]

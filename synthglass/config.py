@@ -164,12 +164,29 @@ class CameraConfig:
     roll_deg: Range = knob(Range(-3.0, 3.0), "rotation about the optical axis", -90.0, 90.0)
     aim_extent: Range = knob(
         Range(0.0, 0.8), "how far from the centre of the aimed glass the aim point lies, as a fraction "
-        "of its half width and half height", 0.0, 1.0)
+        "of its half width and half height (a multi-plane view's point on the second plane: from that "
+        "pane's point nearest to the aim point)", 0.0, 1.0)
     along_glass_probability: float = _probability(
         0.0, "the optical axis runs along the aimed glass's plane (down a corridor, along a facade) "
         "instead of towards the aim point")
     min_glass_fraction: float = knob(
         0.03, "least fraction of the image that glass (ignoring occluders) must cover", 0.0, 1.0)
+    multi_plane_probability: float = _probability(
+        0.6, "the view must show several glass planes (corner, oblique and along-the-wall views): "
+        "enough distinct planes are the first hit of the visibility test's grid of rays, and the "
+        "camera steps back from a chord between the aim point and a point on a pane of another plane "
+        "so that both are in view (under ceiling glass it turns towards that pane instead); demanded "
+        "only where the scene has several planes, and of the first multi_plane_attempts draws")
+    multi_plane_min: IntRange = knob(
+        IntRange(2, 3), "distinct glass planes a view that must show several shows at least (one fewer "
+        "after each equal share of multi_plane_attempts, down to 2; never more than the scene has)",
+        2, 50)
+    second_aim_weight: Range = knob(
+        Range(0.3, 0.7), "how far the optical axis of such a view under ceiling glass turns from the "
+        "aim point towards the other plane's pane (0: not at all, 1: straight at it)", 0.0, 1.0)
+    multi_plane_attempts: int = knob(
+        40, "camera draws that demand several planes; later draws accept a view of one plane",
+        0, 100000)
     max_attempts: int = knob(64, "camera draws before falling back to a square-on view", 1, 100000)
 
 
@@ -366,6 +383,11 @@ class CorridorConfig:
     room_depth_m: Range = knob(Range(3.0, 5.5), "depth of a room behind the corridor wall", 1.5, 50.0)
     bay_width_m: Range = knob(Range(2.5, 5.0), "width of one room along the corridor", 1.5, 50.0)
     glazed_bay_probability: float = _probability(0.8, "a room's corridor wall is glazed")
+    setback_probability: float = _probability(
+        0.0, "a glazed room front stands back from the corridor's wall line (a niche: its own plane, "
+        "parallel to its neighbours')")
+    setback_m: Range = knob(Range(0.15, 0.6), "how far a set-back room front stands behind the wall line",
+                            0.01, 5.0)
     end_doors_probability: float = _probability(0.6, "glass doors close the corridor's far end")
     window_probability: float = _probability(0.5, "a room has a window in its outer wall")
 
@@ -964,11 +986,14 @@ def _middle(value: Range) -> Range:
 
 def fixed_camera(camera: CameraConfig) -> CameraConfig:
     """The camera of `randomize.camera: false`: every pose and intrinsics range at its midpoint, the
-    aim at the pane's centre (aim_extent 0), the height band of the largest weight (the first on a
-    tie). What still varies is which pane and side the camera faces."""
+    aim at the pane's centre (aim_extent 0) with no turn towards a second plane, the height band of
+    the largest weight (the first on a tie). What still varies is which pane and side the camera
+    faces."""
     best = max(weight for _, weight in camera.height_mode.weights)
     mode = next(name for name, weight in camera.height_mode.weights if weight == best)
     ranges = {f.name: _middle(getattr(camera, f.name)) for f in dataclasses.fields(camera)
               if isinstance(getattr(camera, f.name), Range)}
     ranges["aim_extent"] = Range(0.0, 0.0)
-    return dataclasses.replace(camera, height_mode=Choice(((mode, 1.0),)), **ranges)
+    # Square on at the aimed pane: no turning towards a second plane.
+    return dataclasses.replace(camera, height_mode=Choice(((mode, 1.0),)), multi_plane_probability=0.0,
+                               **ranges)

@@ -5,29 +5,39 @@ two-sided planar rectangle. `RectSet` holds many of them as arrays, remembering 
 shape it came from (`primitive`, the index in the list of shapes) and which face (`face`: 0 for a
 Rect, 0..5 for a Box in `Box.faces()` order: +x, -x, +y, -y, +z, -z).
 
-Two casts share one intersection rule (hit when t > t_min, |a| <= half_u and |b| <= half_v with
+Every cast uses one intersection rule (hit when t > t_min, |a| <= half_u and |b| <= half_v with
 (a, b) the hit's coordinates along the rect's axes; ties go to the lower rect index):
-- `intersect_rays`: arbitrary rays (origins, directions) in any frame, every ray against every rect.
+- `RectSet.hit_matrix`: t of every ray against every rect, a chunk of rays at a time (one matrix
+  product per chunk; one shared origin is cheaper). The scene builders' few-ray visibility queries
+  (`synthglass.scene.visibility`, the exposure meter) use it, on sets from `RectSet.batched`.
+- `intersect_rays`: the nearest hit of arbitrary rays (origins, directions) in any frame, from
+  `hit_matrix`.
 - `cast_pixel_rays`: the rays r = K^-1 [u, v, 1] through every pixel centre from the camera centre,
-  rects in the camera frame. Each rect is tested only on the pixels inside the bounding box of its
-  image (its corners projected after clipping it to the part in front of the camera that rays can
-  reach), with a running nearest-t buffer. With K's last row (0, 0, 1), t is the z-depth.
+  rects in the camera frame (the labels). Each rect is tested only on the pixels inside the
+  bounding box of its image (its corners projected after clipping it to the part in front of the
+  camera that rays can reach), with a running nearest-t buffer. With K's last row (0, 0, 1), t is
+  the z-depth.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from functools import cached_property
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from synthglass import geometry
-from synthglass.scene.types import Box, Rect
+
+if TYPE_CHECKING:
+    from synthglass.scene.types import Box, Rect
 
 # Rects closer than this to the camera centre (metres) are tested on every pixel: no bounding box.
 _NEAR_DISTANCE = 1e-9
 # Pixels of slack around each projected bounding box, against rounding in the projection.
 _BOX_MARGIN = 1
+# Rays per chunk of `RectSet.hit_matrix` (a chunk costs chunk x rects floats of memory).
+_CHUNK = 512
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,7 +58,10 @@ class RectSet:
 
     @classmethod
     def from_shapes(cls, shapes: Sequence[Rect | Box]) -> "RectSet":
-        """Flatten Rects (one rect each) and Boxes (six each) into one set."""
+        """Flatten Rects (one rect each) and Boxes (six each, `Box.faces()`) into one set, shape by
+        shape."""
+        from synthglass.scene.types import Box, Rect  # (synthglass.scene imports this module)
+
         rects: list[Rect] = []
         primitive: list[int] = []
         face: list[int] = []
@@ -79,13 +92,110 @@ class RectSet:
             face=np.zeros(count, np.int64) if face is None else np.asarray(face, dtype=np.int64),
         )
 
+    @classmethod
+    def batched(cls, shapes: Sequence[Rect | Box]) -> "RectSet":
+        """The rects of `shapes` as `from_shapes` gives them (the same geometry and `primitive`,
+        `face`, to rounding), built for all boxes at once: fast, for the scene builders, which ask
+        this of every candidate scene. The order differs: the Rects first, then the boxes' faces
+        face by face (every box's +x face, then every -x face, ...)."""
+        from synthglass.scene.types import Box, Rect  # (synthglass.scene imports this module)
+
+        rects = [(i, s) for i, s in enumerate(shapes) if isinstance(s, Rect)]
+        boxes = [(i, s) for i, s in enumerate(shapes) if isinstance(s, Box)]
+        if len(rects) + len(boxes) != len(shapes):
+            other = next(s for s in shapes if not isinstance(s, (Box, Rect)))
+            raise TypeError(f"cannot ray cast a {type(other).__name__}: only Rect and Box")
+        parts = []
+        if rects:
+            parts.append((np.array([r.center for _, r in rects]), np.array([r.axis_u for _, r in rects]),
+                          np.array([r.axis_v for _, r in rects]), np.array([r.half_u for _, r in rects]),
+                          np.array([r.half_v for _, r in rects]), np.array([i for i, _ in rects]),
+                          np.zeros(len(rects), np.int64)))
+        if boxes:
+            center = np.array([b.center for _, b in boxes])  # (B, 3)
+            rotation = np.array([b.rotation for _, b in boxes])  # (B, 3, 3), columns = box axes
+            half = np.array([b.half_extents for _, b in boxes])  # (B, 3)
+            index = np.array([i for i, _ in boxes])
+            for axis in range(3):  # Box.faces(): the faces normal to each axis, + then -
+                a, b = (axis + 1) % 3, (axis + 2) % 3
+                offset = rotation[:, :, axis] * half[:, axis:axis + 1]
+                for number, sign in enumerate((1.0, -1.0)):
+                    parts.append((center + sign * offset, rotation[:, :, a], sign * rotation[:, :, b],
+                                  half[:, a], half[:, b], index, np.full(len(boxes), 2 * axis + number)))
+        if not parts:
+            return cls.from_rects([])
+        centers, axes_u, axes_v, half_u, half_v, primitive, face = (np.concatenate(c) for c in zip(*parts))
+        axes_u = axes_u / np.linalg.norm(axes_u, axis=1, keepdims=True)
+        axes_v = axes_v / np.linalg.norm(axes_v, axis=1, keepdims=True)
+        return cls(centers.astype(np.float64), axes_u, axes_v, half_u.astype(np.float64),
+                   half_v.astype(np.float64), primitive.astype(np.int64), face.astype(np.int64))
+
     def __len__(self) -> int:
         return len(self.half_u)
 
-    @property
+    @cached_property
     def normals(self) -> np.ndarray:
         """(M, 3) unit normals axis_u x axis_v."""
-        return np.cross(self.axes_u, self.axes_v)
+        return np.cross(self.axes_u, self.axes_v).reshape(-1, 3)
+
+    def subset(self, mask: np.ndarray) -> "RectSet":
+        """The rects selected by a boolean mask (or an index array), their primitive and face kept."""
+        subset = RectSet(self.centers[mask], self.axes_u[mask], self.axes_v[mask], self.half_u[mask],
+                         self.half_v[mask], self.primitive[mask], self.face[mask])
+        if "normals" in self.__dict__:  # carry the cached normals over
+            subset.__dict__["normals"] = self.normals[mask]
+        return subset
+
+    def in_cone(self, apex: np.ndarray, directions: np.ndarray) -> "RectSet":
+        """The rects whose bounding spheres meet the cone from `apex` around `directions` (N, 3):
+        the only ones rays from apex along those directions can hit."""
+        unit = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+        axis = unit.mean(axis=0)
+        axis /= np.linalg.norm(axis)
+        cos_half = float(np.clip((unit @ axis).min(), -1.0, 1.0))
+        if cos_half <= 0.0 or len(self) == 0:
+            return self
+        sin_half = np.sqrt(1.0 - cos_half**2)
+        radius = np.hypot(self.half_u, self.half_v)
+        offset = self.centers - apex
+        along = offset @ axis
+        across = np.linalg.norm(offset - along[:, None] * axis, axis=1)
+        # Distance from each centre to the cone's surface (negative inside), against the radius.
+        return self.subset((across * cos_half - along * sin_half <= radius) & (along >= -radius))
+
+    def hit_matrix(self, origins, directions, t_min: float = 0.0) -> np.ndarray:
+        """(R, M) parameter t of every ray X = o + t d against every rect, inf where it misses (the
+        module's rule: t > t_min, within the half sizes; t in units of |d|).
+
+        origins: (R, 3), or (3,) when all rays start at one point (cheaper: its dot products with
+        the rects' axes are per rect, not per ray); directions: (R, 3).
+        """
+        directions = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+        out = np.full((len(directions), len(self)), np.inf)
+        if len(self) == 0:
+            return out
+        normals, axes_u, axes_v = self.normals, self.axes_u, self.axes_v
+        # The rects' centres along their own axes; minus the origins' gives the per-ray offsets.
+        center_n = np.einsum("ij,ij->i", self.centers, normals)
+        center_u = np.einsum("ij,ij->i", self.centers, axes_u)
+        center_v = np.einsum("ij,ij->i", self.centers, axes_v)
+        origins = np.asarray(origins, dtype=np.float64)
+        shared = origins.ndim == 1
+        if shared:
+            base_n, base_u, base_v = (center_n - normals @ origins, center_u - axes_u @ origins,
+                                      center_v - axes_v @ origins)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for start in range(0, len(directions), _CHUNK):
+                d = directions[start:start + _CHUNK]
+                if not shared:
+                    o = origins[start:start + _CHUNK]
+                    base_n, base_u, base_v = (center_n - o @ normals.T, center_u - o @ axes_u.T,
+                                              center_v - o @ axes_v.T)
+                t = base_n / (d @ normals.T)
+                inside = (np.abs(t * (d @ axes_u.T) - base_u) <= self.half_u) \
+                    & (np.abs(t * (d @ axes_v.T) - base_v) <= self.half_v) & (t > t_min)
+                out[start:start + _CHUNK] = np.where(inside, t, np.inf)
+        return out
 
     def corners(self) -> np.ndarray:
         """(M, 4, 3) corners in Rect.corners() order: (-u,-v), (+u,-v), (+u,+v), (-u,+v)."""
@@ -133,29 +243,28 @@ def _hits(rects: RectSet, t: np.ndarray, rect: np.ndarray) -> Hits:
 def intersect_rays(rects: RectSet, origins, directions, t_min: float = 0.0) -> Hits:
     """Nearest hit of each ray X = o + t d with t > t_min (rays and rects in the same frame).
 
-    origins, directions: (..., 3) (broadcast against each other; directions need not be unit, t is
-    in units of |d|). Every ray is tested against every rect: O(rays x rects).
+    origins: (3,) for rays from one point, else (..., 3) broadcast against directions (..., 3)
+    (directions need not be unit, t is in units of |d|). Every ray is tested against every rect
+    (`RectSet.hit_matrix`, a chunk of rays at a time): O(rays x rects).
     """
-    origins, directions = np.broadcast_arrays(
-        np.asarray(origins, dtype=np.float64), np.asarray(directions, dtype=np.float64)
-    )
-    shape = origins.shape[:-1]
-    origins = origins.reshape(-1, 3)
+    origins = np.asarray(origins, dtype=np.float64)
+    directions = np.asarray(directions, dtype=np.float64)
+    if origins.ndim == 1:
+        shape = directions.shape[:-1]
+    else:
+        origins, directions = np.broadcast_arrays(origins, directions)
+        shape = origins.shape[:-1]
+        origins = origins.reshape(-1, 3)
     directions = directions.reshape(-1, 3)
-    nearest = np.full(len(origins), np.inf)
-    index = np.full(len(origins), -1, dtype=np.int64)
-    normals = rects.normals
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for k in range(len(rects)):
-            to_center = rects.centers[k] - origins
-            t = (to_center @ normals[k]) / (directions @ normals[k])
-            offset = t[:, None] * directions - to_center
-            inside = (np.abs(offset @ rects.axes_u[k]) <= rects.half_u[k]) & (
-                np.abs(offset @ rects.axes_v[k]) <= rects.half_v[k]
-            )
-            closer = inside & (t > t_min) & (t < nearest)
-            nearest[closer] = t[closer]
-            index[closer] = k
+    nearest = np.full(len(directions), np.inf)
+    index = np.full(len(directions), -1, dtype=np.int64)
+    if len(rects):
+        for start in range(0, len(directions), _CHUNK):
+            chunk = slice(start, start + _CHUNK)
+            t = rects.hit_matrix(origins if origins.ndim == 1 else origins[chunk], directions[chunk], t_min)
+            first = np.argmin(t, axis=1)  # the lowest index among equal t
+            nearest[chunk] = t[np.arange(len(t)), first]
+            index[chunk] = np.where(np.isfinite(nearest[chunk]), first, -1)
     return _hits(rects, nearest.reshape(shape), index.reshape(shape))
 
 

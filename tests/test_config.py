@@ -115,6 +115,9 @@ def test_partial_file_keeps_defaults_and_scalars_are_fixed(tmp_path):
         ("family: f\nlights: {}\n", "lights", "{}"),
         ("family: f\nroom:\n  height_m: 1.9\n", "room.height_m", "1.9"),
         ("family: f\nexterior:\n  buildings: 1e3\n", "exterior.buildings", "1e3"),
+        ("family: f\ncamera:\n  multi_plane_min: [1, 3]\n", "camera.multi_plane_min", "[1, 3]"),
+        ("family: f\ncamera:\n  multi_plane_probability: 2\n", "camera.multi_plane_probability", "2"),
+        ("family: f\nbuilder: corridor\ncorridor:\n  setback_m: [0.2, 9]\n", "corridor.setback_m", "9"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, value):

@@ -100,6 +100,50 @@ def test_the_mix_covers_the_real_datasets_range(configs):
     assert min(lows) <= 0.07 + 1e-9  # the real dataset's closest glass is 0.07 m away
 
 
+def visible_planes(scene, width=WIDTH, height=HEIGHT) -> int:
+    """Planes per image as `synthglass stats` counts them: plane ids of panes with visible pixels."""
+    labels = compute_labels(scene, width, height)
+    return len({entry["plane_id"] for entry in labels.planes if entry["pixels"] > 0})
+
+
+def test_the_mix_shows_one_to_many_planes_per_image():
+    mix = load_family(SCENES / "mix.yaml")
+    counts = [visible_planes(build_scene(mix, sample_rng(11, i))) for i in range(30)]
+    # The real dataset: 1 to 10 planes per image; single-plane views must not dominate.
+    assert min(counts) >= 1
+    assert counts.count(1) <= 0.5 * len(counts)
+    assert max(counts) >= 6
+
+
+def test_multi_plane_views_show_the_planes_they_demand(configs):
+    config = configs["meeting_room"]
+    camera = dataclasses.replace(config.camera, multi_plane_probability=1.0, multi_plane_min=IntRange(3, 3))
+    demanding = dataclasses.replace(config, camera=camera)
+    demanded = 0
+    for index in range(6):
+        scene = build_scene(demanding, sample_rng(21, index))
+        wanted, seen = scene.info["camera_planes_wanted"], scene.info["camera_planes_seen"]
+        assert 1 <= wanted <= 3 and (scene.info["camera_fallback"] or seen >= wanted)
+        if wanted >= 2:
+            demanded += 1
+            assert visible_planes(scene, 160, 128) >= wanted, scene.info
+    assert demanded >= 4
+    # A scene with one plane is never asked for two.
+    single = dataclasses.replace(configs["default"], camera=camera,
+                                 panes=dataclasses.replace(configs["default"].panes, count=IntRange(1, 1)))
+    for index in range(3):
+        assert build_scene(single, sample_rng(21, index)).info["camera_planes_wanted"] == 1
+
+
+def test_planes_demanded_fall_from_the_wanted_count_to_two_then_one():
+    from synthglass.scene.viewpoint import _planes_demanded
+
+    demands = [_planes_demanded(4, attempt, 30) for attempt in range(1, 36)]
+    assert demands[0] == 4 and demands[29] == 2 and demands[30:] == [1] * 5
+    assert all(a >= b for a, b in zip(demands, demands[1:])) and set(demands) == {4, 3, 2, 1}
+    assert [_planes_demanded(1, attempt, 30) for attempt in (1, 30)] == [1, 1]
+
+
 # ----------------------------------------------------------------------------- the hard cases
 
 
@@ -195,6 +239,28 @@ def test_corridor_glass_runs_along_the_corridor(scenes):
         assert sides  # planes x = const: parallel to the corridor's axis (+z)
 
 
+def test_corridor_niches_stand_back_from_the_wall_line_on_their_own_planes(configs):
+    config = configs["corridor"]
+    spec = dataclasses.replace(config.corridor, setback_probability=1.0)
+    config = dataclasses.replace(config, corridor=spec)
+    for index in range(3):
+        scene = build_scene(config, sample_rng(21, index))
+        width = scene.info["corridor_size_m"][0]
+        fronts = [p for p in scene.panes if p.kind in ("partition", "door") and abs(p.rect.normal[0]) > 0.99]
+        assert fronts
+        for pane in fronts:
+            x = pane.rect.center[0]
+            back = -x if x < width / 2 else x - width  # behind the wall line x = 0 or x = width
+            assert spec.setback_m.lo - 1e-9 <= back <= spec.setback_m.hi + 1e-9, (x, width)
+        labels = compute_labels(scene, WIDTH, HEIGHT)
+        plane_of = {entry["id"]: entry["plane_id"] for entry in labels.planes}
+        # Fronts at different setbacks never share a plane id.
+        by_plane = {}
+        for pane in fronts:
+            by_plane.setdefault(plane_of[pane.id], set()).add(round(float(pane.rect.center[0]), 9))
+        assert all(len(xs) == 1 for xs in by_plane.values())
+
+
 def test_shopfront_cameras_stand_outside_and_inside(configs):
     config = configs["shopfront"]
     environments = {build_scene(config, sample_rng(9, i)).environment for i in range(8)}
@@ -251,6 +317,7 @@ def test_camera_knob_off_fixes_the_pose_at_the_ranges_midpoints(configs):
         assert info["camera_pitch_deg"] == pytest.approx((pitch.lo + pitch.hi) / 2)
         assert info["camera_roll_deg"] == pytest.approx(0.0)
         assert info["oblique_angle_deg"] == pytest.approx(0.0)
+        assert info["camera_planes_wanted"] == 1  # square on: no turn towards a second plane
         poses.add(round(info["distance_to_glass_m"], 9))
     assert poses == {round((camera.distance_to_glass_m.lo + camera.distance_to_glass_m.hi) / 2, 9)}
 

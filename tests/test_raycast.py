@@ -138,3 +138,68 @@ def test_transformed_rect_set_matches_transformed_rects():
     for k, rect in enumerate(rects):
         expected = geometry.transform_points(transform, rect.corners())
         np.testing.assert_allclose(moved.corners()[k], expected, atol=1e-12)
+
+
+def rule_by_rule(rect: Rect, origin: np.ndarray, direction: np.ndarray, t_min: float) -> tuple[float, float]:
+    """(t, margin) of one ray against one rect by the module's rule, written out: t where the ray
+    meets the rect's plane, inf unless t > t_min and the hit lies within the half sizes; margin, the
+    hit's distance from the rect's outline (in units of the half sizes), tells near-misses apart."""
+    denominator = direction @ rect.normal
+    if denominator == 0:
+        return np.inf, np.inf
+    t = ((rect.center - origin) @ rect.normal) / denominator
+    local = origin + t * direction - rect.center
+    a, b = abs(local @ rect.axis_u) / rect.half_u, abs(local @ rect.axis_v) / rect.half_v
+    margin = min(abs(a - 1.0), abs(b - 1.0), abs(t - t_min))
+    return (t if t > t_min and a <= 1.0 and b <= 1.0 else np.inf), margin
+
+
+def test_hit_matrix_follows_the_rule_ray_by_ray():
+    rng = np.random.default_rng(4)
+    rects = random_rects(rng, 12)
+    origins = rng.uniform(-2, 2, (60, 3))
+    directions = rng.normal(size=(60, 3))
+    t_min = 0.05
+    matrix = RectSet.from_rects(rects).hit_matrix(origins, directions, t_min)
+    checked = 0
+    for i in range(len(origins)):
+        for k, rect in enumerate(rects):
+            t, margin = rule_by_rule(rect, origins[i], directions[i], t_min)
+            if margin < 1e-9:
+                continue  # on the outline or at t_min: rounding decides
+            checked += 1
+            assert (np.isinf(t) and np.isinf(matrix[i, k])) or matrix[i, k] == pytest.approx(t, rel=1e-12)
+    assert checked > 0.99 * len(origins) * len(rects)
+    assert np.isfinite(matrix).sum() > 20
+
+
+def test_rays_from_one_origin_match_rays_with_their_own_origins():
+    rng = np.random.default_rng(5)
+    boxes = [Box(rng.uniform(-3, 3, 3), np.linalg.qr(rng.normal(size=(3, 3)))[0], rng.uniform(0.1, 1, 3))
+             for _ in range(4)]
+    rects = RectSet.batched(random_rects(rng, 10) + boxes)
+    origin = np.array([0.3, -0.2, 0.1])
+    directions = rng.normal(size=(1300, 3))  # more than one chunk of rays
+    shared = rects.hit_matrix(origin, directions, 1e-6)
+    own = rects.hit_matrix(np.broadcast_to(origin, directions.shape), directions, 1e-6)
+    assert np.array_equal(np.isfinite(shared), np.isfinite(own)) and np.isfinite(shared).any()
+    np.testing.assert_allclose(shared[np.isfinite(shared)], own[np.isfinite(own)], rtol=1e-12)
+    hits = intersect_rays(rects, origin, directions, 1e-6)
+    np.testing.assert_array_equal(hits.t, shared.min(axis=1))
+    assert np.array_equal(hits.rect, np.where(hits.hit, shared.argmin(axis=1), -1))
+
+
+def test_batched_rect_set_is_from_shapes_in_another_order():
+    rng = np.random.default_rng(6)
+    boxes = [Box(rng.uniform(-3, 3, 3), np.linalg.qr(rng.normal(size=(3, 3)))[0], rng.uniform(0.1, 1, 3))
+             for _ in range(5)]
+    shapes = [boxes[0]] + random_rects(rng, 3) + boxes[1:] + random_rects(rng, 2)
+    exact, batched = RectSet.from_shapes(shapes), RectSet.batched(shapes)
+    assert len(exact) == len(batched) == 5 + 5 * 6
+    position = {(int(p), int(f)): k for k, (p, f) in enumerate(zip(exact.primitive, exact.face))}
+    order = np.array([position[(int(p), int(f))] for p, f in zip(batched.primitive, batched.face)])
+    assert sorted(order.tolist()) == list(range(len(exact)))
+    for name in ("centers", "axes_u", "axes_v", "half_u", "half_v", "normals"):
+        np.testing.assert_allclose(getattr(batched, name), getattr(exact, name)[order], atol=1e-12)
+    with pytest.raises(TypeError):
+        RectSet.batched([object()])

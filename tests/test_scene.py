@@ -20,6 +20,7 @@ from synthglass.scene import (
     build_scene,
     sample_rng,
 )
+from synthglass.labels import compute_labels
 from synthglass.scene.room import split_wall
 
 DEFAULT = Path(__file__).resolve().parents[1] / "scenes" / "default.yaml"
@@ -402,9 +403,14 @@ def test_scene_info_is_plain_json(scenes):
 def test_fallback_view_when_no_draw_is_accepted(config):
     camera = dataclasses.replace(config.camera, min_glass_fraction=1.0, max_attempts=3)
     impossible = dataclasses.replace(config, camera=camera)
+    fallbacks = 0
     for index in range(8):
         scene = build_scene(impossible, sample_rng(4, index))
-        assert scene.info["camera_fallback"]
+        if not scene.info["camera_fallback"]:
+            # Not quite impossible: a camera right behind a partition sees nothing but glass.
+            assert (compute_labels(scene, WIDTH, HEIGHT).instances > 0).all()
+            continue
+        fallbacks += 1
         lo, hi = room_bounds(scene)
         assert np.all(scene.camera.origin > lo) and np.all(scene.camera.origin < hi)
         assert pane_hits(scene).mean() > 0.05
@@ -413,6 +419,7 @@ def test_fallback_view_when_no_draw_is_accepted(config):
                 box = surface.shape
                 local = box.rotation.T @ (scene.camera.origin - box.center)
                 assert np.any(np.abs(local) > box.half_extents)
+    assert fallbacks >= 6
 
 
 def test_image_fraction_agrees_with_counting_pixel_rays(scenes):
@@ -439,11 +446,11 @@ def test_image_fraction_agrees_with_counting_pixel_rays(scenes):
 
 
 def test_vectorised_visibility_helpers_agree_with_the_scalar_ones(scenes):
-    """BoxArray and visibility.Rects (the builders' fast paths) against sampling's per-box tests and
-    the project's ray caster."""
+    """BoxArray and the builders' batched rect sets (their fast paths) against sampling's per-box
+    tests and the labels' rect sets."""
     from synthglass.raycast import RectSet, intersect_rays
     from synthglass.scene.sampling import BoxArray, point_in_box, segment_hits_box
-    from synthglass.scene.visibility import Rects
+    from synthglass.scene.visibility import nearest_hits
 
     rng = np.random.default_rng(0)
     scene = scenes[0]
@@ -457,9 +464,24 @@ def test_vectorised_visibility_helpers_agree_with_the_scalar_ones(scenes):
     shapes = [s.shape for s in scene.surfaces]
     origins = rng.uniform(lo, hi, (300, 3))
     directions = rng.normal(size=(300, 3))
-    t, index = Rects.of(shapes).nearest(origins, directions)
+    batched = RectSet.batched(shapes)
+    t, index = nearest_hits(batched, origins, directions)
     expected = intersect_rays(RectSet.from_shapes(shapes), origins, directions, t_min=1e-6)
     assert np.allclose(t[np.isfinite(t)], expected.t[np.isfinite(t)], rtol=1e-9, atol=1e-9)
     assert np.array_equal(np.isfinite(t), np.isfinite(expected.t))
-    owners = Rects.of(shapes).owner[index[index >= 0]]
-    assert np.array_equal(owners, expected.primitive[index >= 0])
+    hit = index >= 0
+    assert np.array_equal(batched.primitive[index[hit]], expected.primitive[hit])
+    assert np.array_equal(batched.face[index[hit]], expected.face[hit])
+
+
+def test_builders_group_panes_into_planes_as_the_labels_do(scenes):
+    """The world-frame plane grouping of the camera's multi-plane test against the labels' plane
+    ids (camera frame, canonical signs)."""
+    from synthglass.scene.visibility import plane_indices
+
+    for scene in scenes[:10]:
+        indices = plane_indices(scene.panes)
+        plane_ids = [entry["plane_id"] for entry in compute_labels(scene, WIDTH, HEIGHT).planes]
+        pairs = set(zip(indices.tolist(), plane_ids))
+        assert len(pairs) == len(set(indices.tolist())) == len(set(plane_ids))
+        assert scene.info["num_planes"] == len(set(plane_ids))

@@ -2,9 +2,11 @@
 
 The corridor runs along +z: x in [0, width], z in [0, length]. Rooms of depth `room_depth_m` lie
 behind its side walls (x < 0 and x > width), one per bay; a bay's corridor wall is a glazed wall
-(`room.glazed_wall`, often with a door) or solid. Cross walls separate the rooms; their outer walls
-may have windows; glass doors may close the corridor's far end. Looking along the corridor, the
-side glass is nearly parallel to the optical axis (n_z close to 0) and runs far (large depths).
+(`room.glazed_wall`, often with a door) or solid; a glazed one may stand back from the wall line
+(`setback_m`: a niche, its own plane, parallel to its neighbours). Cross walls separate the rooms
+(and close the niches' sides); their outer walls may have windows; glass doors may close the
+corridor's far end. Looking along the corridor, the side glass is nearly parallel to the optical
+axis (n_z close to 0) and runs far (large depths).
 """
 
 from __future__ import annotations
@@ -66,6 +68,11 @@ def build_corridor_scene(config: FamilyConfig, rng: np.random.Generator) -> Scen
                 wall = Wall(f"corridor_right{number}", [plane_x, 0.0, z1], -_Z, z1 - z0, height)
             element = None
             if budget > 0 and bernoulli(layout, spec.glazed_bay_probability):
+                if spec.setback_probability > 0 and bernoulli(layout, spec.setback_probability):
+                    # A niche: the cross walls at the bay's ends close its sides.
+                    setback = min(spec.setback_m.sample(layout), room_depth / 3)
+                    wall = Wall(wall.name, wall.origin + setback * wall.inward, wall.along, wall.length,
+                                height)
                 glazing.new_element()
                 element = glazed_wall(layout, config.panes, wall, height, glazing, budget)
             if element is not None:

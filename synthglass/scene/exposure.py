@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from synthglass.raycast import RectSet
 from synthglass.scene.lighting import luminance
 from synthglass.scene.types import AreaLight, Camera, Light, Pane, SkyLight, SunLight, Surface
-from synthglass.scene.visibility import Rects, camera_rays, pane_shapes
+from synthglass.scene.visibility import T_MIN, camera_rays, nearest_hits, pane_shapes
 
 METER_WIDTH, METER_HEIGHT = 10, 8
 # Rendered over metered log-average (module docstring): the fit left no correction to apply.
@@ -92,35 +93,35 @@ class _Lighting:
         self.lamps = [light for light in lights if isinstance(light, AreaLight)]
         self.sky = next((light for light in lights if isinstance(light, SkyLight)), None)
         self.suns = [light for light in lights if isinstance(light, SunLight)]
-        self.opaque = Rects.of([s.shape for s in surfaces])
+        self.opaque = RectSet.batched([s.shape for s in surfaces])
         # Secondary rays (shadows, sky, the surroundings probe) skip small rects: frames, books and
         # handles barely change how open a point is, and they are most of a busy scene's rects.
         self.occluders = self.opaque.subset(4.0 * self.opaque.half_u * self.opaque.half_v >= _OCCLUDER_AREA)
-        self.lamp_rects = Rects.of([lamp.rect for lamp in self.lamps])
+        self.lamp_rects = RectSet.batched([lamp.rect for lamp in self.lamps])
         self.lamp_area = 4.0 * self.lamp_rects.half_u * self.lamp_rects.half_v
         self.lamp_luminance = np.array([luminance(lamp.radiance) for lamp in self.lamps])
         # Metals reflect specularly; half their colour stands in for a diffuse albedo.
         self.albedo = np.array([luminance(s.material.base_color) * (0.5 if s.material.kind == "metal"
                                                                     else 1.0) for s in surfaces] + [0.0])
 
-    def trace(self, origin: np.ndarray, directions: np.ndarray, rects: Rects):
+    def trace(self, origin: np.ndarray, directions: np.ndarray, rects: RectSet):
         """First hits from `origin`: (radiance of what is seen directly: sky, lamp front or 0;
         hit mask; t of the nearest opaque or lamp hit; hit points, normals facing the ray, albedo)."""
-        t_opaque, index = rects.nearest(origin, directions)
-        t_lamp, lamp_index = self.lamp_rects.nearest(origin, directions)
+        t_opaque, index = nearest_hits(rects, origin, directions)
+        t_lamp, lamp_index = nearest_hits(self.lamp_rects, origin, directions)
         hit = np.isfinite(t_opaque) & (t_opaque <= t_lamp)
         sees_lamp = np.isfinite(t_lamp) & (t_lamp < t_opaque)
         radiance = sky_luminance(self.sky, directions)
         if sees_lamp.any():
             front = np.einsum("ij,ij->i", self.lamp_rects.normals[lamp_index[sees_lamp]],
                               directions[sees_lamp]) < 0
-            emitted = self.lamp_luminance[self.lamp_rects.owner[lamp_index[sees_lamp]]]
+            emitted = self.lamp_luminance[self.lamp_rects.primitive[lamp_index[sees_lamp]]]
             radiance[sees_lamp] = np.where(front, emitted, 0.0)
         points = origin + t_opaque[hit, None] * directions[hit]
         normals = rects.normals[index[hit]]
         normals = normals * -np.sign(np.einsum("ij,ij->i", normals, directions[hit]))[:, None]
         return radiance, hit, np.minimum(t_opaque,
-                                         t_lamp), points, normals, self.albedo[rects.owner[index[hit]]]
+                                         t_lamp), points, normals, self.albedo[rects.primitive[index[hit]]]
 
     def direct(self, points: np.ndarray, normals: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray,
                                                                                         np.ndarray]:
@@ -131,13 +132,14 @@ class _Lighting:
             towards = -np.asarray(sun.direction, dtype=np.float64)
             towards /= np.linalg.norm(towards)
             cosine = np.clip(normals @ towards, 0.0, None)
-            blocked = np.isfinite(self.occluders.nearest(start, np.broadcast_to(towards, start.shape))[0])
+            shadow_rays = np.broadcast_to(towards, start.shape)
+            blocked = np.isfinite(nearest_hits(self.occluders, start, shadow_rays)[0])
             irradiance += luminance(sun.irradiance) * cosine * ~blocked
         tangent, bitangent = _frames(normals)
         open_fraction = np.zeros(len(points))
         for local in _HEMISPHERE:
             world = local[0] * tangent + local[1] * bitangent + local[2] * normals
-            escaped = ~np.isfinite(self.occluders.nearest(start, world)[0])
+            escaped = ~np.isfinite(nearest_hits(self.occluders, start, world)[0])
             open_fraction += escaped / len(_HEMISPHERE)
             irradiance += np.pi * sky_luminance(self.sky, world) * escaped / len(_HEMISPHERE)
         if self.lamps:  # every point against every lamp: (N, L)
@@ -152,7 +154,7 @@ class _Lighting:
             rows = np.repeat(np.arange(len(points)), strongest.shape[1])
             lamps = strongest.ravel()
             to_lamp = offset[rows, lamps]
-            t, _ = self.occluders.nearest(start[rows], to_lamp)
+            t, _ = nearest_hits(self.occluders, start[rows], to_lamp)
             shadowed = (t < 0.999).reshape(strongest.shape)
             contribution[np.arange(len(points))[:, None], strongest] *= ~shadowed
             irradiance += contribution.sum(axis=1)
@@ -216,12 +218,12 @@ def metered_radiance(camera: Camera, surfaces: list[Surface], panes: list[Pane],
     if hit.any():
         direct, _ = lighting.direct(points, normals, rho)
         radiance[hit] = direct + rho * ambient
-    glass = Rects.of(pane_shapes(panes)).in_cone(origin, directions)
+    glass = RectSet.batched(pane_shapes(panes)).in_cone(origin, directions)
     if len(glass):  # glass in front: transmitted light plus a reflection of the surroundings
-        pane_t = glass.hits(origin, directions)
+        pane_t = glass.hit_matrix(origin, directions, T_MIN)
         crossed = np.zeros(len(directions))
-        for k in np.unique(glass.owner):
-            crossed += pane_t[:, glass.owner == k].min(axis=1) < t_nearest
+        for k in np.unique(glass.primitive):
+            crossed += pane_t[:, glass.primitive == k].min(axis=1) < t_nearest
         radiance = np.where(crossed > 0, 0.9 ** crossed * radiance + 0.08 * surroundings, radiance)
     return radiance
 

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from synthglass.config import FamilyConfig, fixed_camera
+from synthglass.raycast import RectSet
 from synthglass.scene.exposure import metered_exposure_ev
 from synthglass.scene.exterior import build_exterior
 from synthglass.scene.furniture import place_furniture
@@ -25,10 +26,7 @@ from synthglass.scene.room import GlassElement, frame_surfaces, shell_rects
 from synthglass.scene.sampling import Area, Streams, spawn_streams
 from synthglass.scene.types import Box, Pane, Rect, Scene, Surface
 from synthglass.scene.viewpoint import place_camera
-from synthglass.scene.visibility import GlassView, Rects, pane_shapes
-
-# Panes whose world planes agree to this share a plane (as labels.COPLANAR_TOLERANCE does).
-_PLANE_TOLERANCE = 1e-6
+from synthglass.scene.visibility import GlassView, pane_shapes, plane_indices
 
 
 @dataclass(eq=False)
@@ -93,15 +91,7 @@ def room_site(width: float, depth: float, height: float, elements, surfaces, con
 
 def count_planes(panes: list[Pane]) -> int:
     """Distinct planes among the panes' mid-planes (world frame)."""
-    planes: list[tuple[np.ndarray, float]] = []
-    for pane in panes:
-        normal = pane.rect.normal
-        normal = normal if next(c for c in normal if abs(c) > 1e-9) > 0 else -normal
-        offset = float(normal @ pane.rect.center)
-        if not any(np.abs(normal - n).max() <= _PLANE_TOLERANCE and abs(offset - d) <= _PLANE_TOLERANCE
-                   for n, d in planes):
-            planes.append((normal, offset))
-    return len(planes)
+    return int(len(set(plane_indices(panes).tolist())))
 
 
 def finish_scene(config: FamilyConfig, streams: Streams, palette: Palette, glazing: Glazing, site: Site,
@@ -123,7 +113,8 @@ def finish_scene(config: FamilyConfig, streams: Streams, palette: Palette, glazi
                                 site.obstacles)
     panes = [pane for element in elements for pane in element.panes]
     item_surfaces = [s for item in items for s in item.surfaces]
-    rects = (Rects.of([s.shape for s in surfaces + item_surfaces]), Rects.of(pane_shapes(panes)))
+    rects = (RectSet.batched([s.shape for s in surfaces + item_surfaces]),
+             RectSet.batched(pane_shapes(panes)))
     camera_config = config.camera if knobs.camera else fixed_camera(config.camera)
     placement = place_camera(camera_config, streams.camera, site.areas, elements, items, site.blockers,
                              rects, site.accept)

@@ -7,6 +7,14 @@ floor below it. A pose is kept when the camera stands in one of the site's `Area
 frames, blockers and furniture, sees the aim point unobstructed, the panes cover at least
 `min_glass_fraction` of the image, and a ray-cast grid confirms that much glass really is the first
 thing seen (plus the builder's own `accept` test). All draws come from the one generator.
+
+A scene may demand a view of several glass planes (`multi_plane_probability`, corner and oblique
+views). Its first `multi_plane_attempts` draws pair the aim point on wall-like glass with a point
+on a pane of another plane (nearer panes likelier, both facing a side a camera may take) and step
+back from the middle of that chord, far enough for both points to fit in the view; under ceiling
+glass they turn the optical axis towards such a pane instead. Those draws are kept only when
+enough distinct planes are the first hit of some ray of the grid: `multi_plane_min` at first, one
+fewer after each equal share of the draws down to two; later draws accept one plane again.
 """
 
 from __future__ import annotations
@@ -18,16 +26,19 @@ import numpy as np
 
 from synthglass import geometry
 from synthglass.config import CameraConfig, Range
+from synthglass.raycast import RectSet
 from synthglass.scene.furniture import FurnitureItem
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import UP, Area, BoxArray, bernoulli, point_in_box
 from synthglass.scene.types import Box, Camera, Rect
-from synthglass.scene.visibility import GlassView, Rects, glass_view
+from synthglass.scene.visibility import T_MIN, GlassView, glass_view, nearest_hits, plane_indices
 
 # Image width the coverage test uses; fractions do not depend on it.
 _CHECK_WIDTH = 160
 _AREA_MARGIN = 0.05
 _NEAR = 1e-3
+# A view of two planes keeps its two aim points within this fraction of the horizontal field of view.
+_PAIR_SPREAD = 0.9
 
 
 def _clip(points: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
@@ -136,11 +147,21 @@ class _Checker:
         self.rects, self.accept = rects, accept
         # Pane arrays for the vectorised clearance test and corners for the coverage test.
         self.pane_center = np.array([p.rect.center for p in self.panes]).reshape(-1, 3)
-        self.pane_axes = np.array([[p.rect.axis_u, p.rect.axis_v,
-                                    p.rect.normal] for p in self.panes]).reshape(-1, 3, 3)
+        axes_u = np.array([p.rect.axis_u for p in self.panes]).reshape(-1, 3)
+        axes_v = np.array([p.rect.axis_v for p in self.panes]).reshape(-1, 3)
+        self.pane_axes = np.stack([axes_u, axes_v, np.cross(axes_u, axes_v)], axis=1)
         self.pane_reach = np.array([[p.rect.half_u + 0.05, p.rect.half_v + 0.05, 0.04 + p.thickness / 2]
                                     for p in self.panes]).reshape(-1, 3)
         self.pane_corners = np.array([p.rect.corners() for p in self.panes]).reshape(-1, 4, 3)
+        # The plane of each pane (the owners of the scene's pane rects index these panes).
+        self.pane_plane = plane_indices(self.panes)
+        self.pane_index = {id(pane): index for index, pane in enumerate(self.panes)}
+        self.pane_half = np.array([[p.rect.half_u, p.rect.half_v] for p in self.panes]).reshape(-1, 2)
+        self.wall_like = np.abs(self.pane_axes[:, 2, 1]) < 0.5
+        # The side a camera may take of each pane: its element's inward normal, front (+1) and back (-1).
+        self.pane_inward = np.array([e.wall.inward for e in elements for _ in e.panes]).reshape(-1, 3)
+        self.pane_front = np.array([1 in e.sides for e in elements for _ in e.panes], dtype=bool)
+        self.pane_back = np.array([-1 in e.sides for e in elements for _ in e.panes], dtype=bool)
         self.solid_boxes = BoxArray.of(self.frames + self.blocker_boxes)
         self.item_boxes = BoxArray.of([item.bounds for item in items])
 
@@ -182,7 +203,79 @@ class _Checker:
     def view(self, camera: Camera) -> GlassView | None:
         if self.rects is None:
             return None
-        return glass_view(camera, *self.rects)
+        return glass_view(camera, *self.rects, plane_of_pane=self.pane_plane)
+
+    def other_plane_point(self, rng: np.random.Generator, pane, origin: np.ndarray, aim: np.ndarray,
+                          fov_deg: float) -> np.ndarray | None:
+        """The centre of a pane on another plane than `pane`'s, less than the field of view away
+        from `aim` as `origin` sees them (horizontally), that `origin` sees directly (no opaque
+        surface and no glass of a third plane before it); nearer ones likelier: weight
+        1 / (1 + distance). None (and no draw) when there is none or no ray-cast test."""
+        if self.rects is None:
+            return None
+        own_plane = self.pane_plane[self.pane_index[id(pane)]]
+        others = np.flatnonzero(self.pane_plane != own_plane)
+        to_aim = aim - origin
+        directions = self.pane_center[others] - origin  # the centre is at t = 1
+        turn = np.arctan2(directions[:, 0], directions[:, 2]) - np.arctan2(to_aim[0], to_aim[2])
+        within = np.abs((turn + np.pi) % (2 * np.pi) - np.pi) < np.radians(fov_deg)
+        others, directions = others[within], directions[within]
+        if len(others) == 0:
+            return None
+        opaque, panes = self.rects
+        opaque_t, _ = nearest_hits(opaque.in_cone(origin, directions), origin, directions)
+        pane_t = panes.hit_matrix(origin, directions, T_MIN)
+        other_glass = self.pane_plane[panes.primitive][None, :] != self.pane_plane[others][:, None]
+        before = np.where(other_glass, pane_t, np.inf).min(axis=1, initial=np.inf)
+        seen = others[(opaque_t > 1.0 - 1e-6) & (before > 1.0 - 1e-6)]
+        if len(seen) == 0:
+            return None
+        distance = np.linalg.norm(self.pane_center[seen] - origin, axis=1)
+        return self.pane_center[seen[_pick(rng, 1.0 / (1.0 + distance))]]
+
+    def pair_point(self, rng: np.random.Generator, pane, aim: np.ndarray, away: np.ndarray, extent: float,
+                   spread: float, farthest: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """A point on a wall-like pane of another plane than `pane`'s, for a view of both.
+
+        Candidates are the panes whose point nearest to `aim` makes a chord (horizontally) whose
+        normal `across`, taken on the side of `away` (the aimed glass's camera side), faces both
+        panes on a side a camera may take, and which fits in `spread` degrees of view from at most
+        `farthest` metres. One is drawn with weight 1 / (1 + chord length)^2, the point moved up to
+        `extent` of its half sizes from that nearest point. Returns (point, across); None when
+        there is no candidate or the moved point breaks the rules.
+        """
+        own_plane = self.pane_plane[self.pane_index[id(pane)]]
+        others = np.flatnonzero((self.pane_plane != own_plane) & self.wall_like)
+        if len(others) == 0:
+            return None
+
+        def chords(points: np.ndarray, index: np.ndarray):
+            chord = (points - aim) * np.array([1.0, 0.0, 1.0])
+            length = np.hypot(chord[:, 0], chord[:, 2])
+            across = np.cross(UP, chord / np.maximum(length, 1e-12)[:, None])
+            across *= np.where(across @ away < 0, -1.0, 1.0)[:, None]
+            facing = np.einsum("ij,ij->i", self.pane_inward[index], across)
+            sides_ok = ((facing > 0.1) & self.pane_front[index]) | ((facing < -0.1) & self.pane_back[index])
+            ok = (length > 0.05) & (across @ away >= 0.1) & sides_ok
+            ok &= 0.5 * length / np.tan(np.radians(0.5 * spread)) <= farthest
+            return ok, length, across
+
+        axes, half = self.pane_axes[others], self.pane_half[others]
+        local = aim - self.pane_center[others]
+        u = np.clip(np.einsum("ij,ij->i", local, axes[:, 0]), -half[:, 0], half[:, 0])
+        v = np.clip(np.einsum("ij,ij->i", local, axes[:, 1]), -half[:, 1], half[:, 1])
+        nearest = self.pane_center[others] + u[:, None] * axes[:, 0] + v[:, None] * axes[:, 1]
+        ok, length, _ = chords(nearest, others)
+        if not ok.any():
+            return None
+        chosen = _pick(rng, np.where(ok, 1.0 / (1.0 + length) ** 2, 0.0))
+        a, b = rng.uniform(-1.0, 1.0, 2) * extent
+        index, (half_u, half_v) = others[chosen], half[chosen]
+        u = np.clip(u[chosen] + a * half_u, -half_u, half_u)
+        v = np.clip(v[chosen] + b * half_v, -half_v, half_v)
+        point = self.pane_center[index] + u * axes[chosen, 0] + v * axes[chosen, 1]
+        ok, _, across = chords(point[None, :], np.array([index]))
+        return (point, across[0]) if ok[0] else None
 
 
 def _pick(rng: np.random.Generator, weights) -> int:
@@ -194,7 +287,7 @@ def _pick(rng: np.random.Generator, weights) -> int:
 
 def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Area],
                  elements: list[GlassElement], items: list[FurnitureItem], blockers=(),
-                 rects: tuple[Rects, Rects] | None = None,
+                 rects: tuple[RectSet, RectSet] | None = None,
                  accept: Callable[[GlassView], bool] | None = None) -> Placement:
     """Draw camera poses (at most `config.max_attempts`); fall back to a square-on view.
 
@@ -204,7 +297,15 @@ def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Are
     check = _Checker(config, areas, elements, items, list(blockers), rects, accept)
     targets = [element for element in elements if element.target] or elements
     fov = config.fov_x_deg.sample(rng)
+    # Planes the view must show in its first multi_plane_attempts draws (no draw when never asked).
+    wanted = 1
+    if config.multi_plane_probability > 0 and bernoulli(rng, config.multi_plane_probability):
+        wanted = config.multi_plane_min.sample(rng)
+    if rects is None:
+        wanted = 1  # no ray-cast test to count planes with
+    wanted = min(wanted, int(len(set(check.pane_plane.tolist()))))
     for attempt in range(1, config.max_attempts + 1):
+        demand = _planes_demanded(wanted, attempt, config.multi_plane_attempts)
         element = targets[int(rng.integers(len(targets)))]
         pane = element.panes[int(rng.integers(len(element.panes)))]
         side = element.sides[_pick(rng, element.side_weights or [1.0] * len(element.sides))]
@@ -216,19 +317,32 @@ def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Are
         yaw_jitter = np.radians(config.yaw_jitter_deg.sample(rng))
         oblique = np.radians(config.oblique_angle_deg.sample(rng))
         extent = config.aim_extent.sample(rng)
+        along_glass = bernoulli(rng, config.along_glass_probability)
         a, b = rng.uniform(-1.0, 1.0, 2) * extent
         rect = pane.rect
         aim = rect.center + a * rect.half_u * rect.axis_u + b * rect.half_v * rect.axis_v
         normal = side * element.wall.inward
+        look_at, second = aim, None
         if abs(normal[1]) < 0.5:  # wall-like glass: step back along the horizontal normal
             away = np.array([normal[0], 0.0, normal[2]]) / np.hypot(normal[0], normal[2])
-            enter, leave = walk_span(areas, aim, away)
-            nearest = max(config.distance_to_glass_m.lo, enter + _AREA_MARGIN)
+            least = 0.0
+            if demand > 1 and not along_glass:  # step back from a chord to another plane's pane
+                spread = _PAIR_SPREAD * fov
+                pair = check.pair_point(rng, pane, aim, away, extent, spread, config.distance_to_glass_m.hi)
+                if pair is not None:  # (else an ordinary view, which may still show several planes)
+                    second, away = pair
+                    look_at = (aim + second) / 2
+                    # Far enough for the chord to span `spread` of the view square on (less obliquely).
+                    least = 0.5 * float(np.hypot(*(second - aim)[[0, 2]])) / np.tan(np.radians(0.5 * spread))
+            enter, leave = walk_span(areas, look_at, away)
+            nearest = max(config.distance_to_glass_m.lo, least, enter + _AREA_MARGIN)
             farthest = min(config.distance_to_glass_m.hi, leave - 0.1)
             if farthest < nearest:
                 continue
             distance = Range(nearest, farthest).sample(rng)
-            origin = aim + distance * away + distance * np.tan(oblique) * np.cross(UP, away)
+            origin = look_at + distance * away + distance * np.tan(oblique) * np.cross(UP, away)
+            if second is not None and _horizontal_angle(aim - origin, second - origin) > _PAIR_SPREAD * fov:
+                continue  # the two points do not fit side by side in the image
             candidates = check.areas_at(origin, camera_height)
         else:  # ceiling-like glass: stand below it (or above a glass floor), off to one side
             turn = rng.uniform(-np.pi, np.pi)
@@ -246,17 +360,25 @@ def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Are
         if not check.clear(origin):
             continue
         to_aim = aim - origin
-        heading = np.arctan2(to_aim[0], to_aim[2])
-        if bernoulli(rng, config.along_glass_probability):  # parallel to the glass, towards the aim
+        to_look = look_at - origin
+        heading = np.arctan2(to_look[0], to_look[2])
+        if along_glass:  # parallel to the glass, towards the aim
             along = element.wall.along if element.wall.along @ to_aim >= 0 else -element.wall.along
             heading = np.arctan2(along[0], along[2])
+        elif demand > 1 and second is None:  # under ceiling glass: turn towards another plane's pane
+            second = check.other_plane_point(rng, pane, origin, aim, fov)
+            if second is None:
+                continue
+            turned = to_aim + config.second_aim_weight.sample(rng) * (second - aim)
+            if np.hypot(turned[0], turned[2]) > 1e-6:
+                heading = np.arctan2(turned[0], turned[2])
         camera = look(origin, heading + yaw_jitter, pitch, roll, fov)
         if check.blocked(origin, _sight_end(origin, aim, rect.normal)):
             continue
         if not check.covers(camera, config.min_glass_fraction):
             continue
         view = check.view(camera)
-        if view is not None and (view.glass < config.min_glass_fraction
+        if view is not None and (view.glass < config.min_glass_fraction or view.planes < demand
                                  or (accept is not None and not accept(view))):
             continue
         distance = float(abs((origin - rect.center) @ rect.normal))
@@ -264,9 +386,25 @@ def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Are
                     camera_pitch_deg=float(np.degrees(pitch)), camera_roll_deg=float(np.degrees(roll)),
                     distance_to_glass_m=distance, oblique_angle_deg=float(np.degrees(oblique)),
                     target_element=element.kind, target_pane_id=pane.id, camera_attempts=attempt,
-                    camera_fallback=False, fov_x_deg=float(fov), camera_outside=bool(area.outdoor))
+                    camera_fallback=False, fov_x_deg=float(fov), camera_outside=bool(area.outdoor),
+                    camera_planes_wanted=int(demand),
+                    camera_planes_seen=None if view is None else int(view.planes))
         return Placement(camera, info, [], area)
     return _fallback(config, check, targets, fov)
+
+
+def _planes_demanded(wanted: int, attempt: int, attempts: int) -> int:
+    """Planes draw `attempt` (from 1) must show: `wanted` at first, one fewer after each equal share
+    of the `attempts` draws down to 2 in the last share, then 1."""
+    if wanted <= 1 or attempt > attempts:
+        return 1
+    return wanted - (attempt - 1) * (wanted - 1) // attempts
+
+
+def _horizontal_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Degrees between the horizontal parts of two directions."""
+    turn = np.arctan2(a[0], a[2]) - np.arctan2(b[0], b[2])
+    return float(np.degrees(abs((turn + np.pi) % (2 * np.pi) - np.pi)))
 
 
 def _sight_end(origin: np.ndarray, aim: np.ndarray, normal: np.ndarray, stop: float = 0.1) -> np.ndarray:
@@ -326,5 +464,5 @@ def _fallback(config: CameraConfig, check: _Checker, elements: list[GlassElement
                 distance_to_glass_m=float(abs(to_aim @ pane.rect.normal)) if distance is None else distance,
                 oblique_angle_deg=0.0, target_element=element.kind, target_pane_id=pane.id,
                 camera_attempts=config.max_attempts, camera_fallback=True, fov_x_deg=float(fov),
-                camera_outside=bool(area.outdoor))
+                camera_outside=bool(area.outdoor), camera_planes_wanted=1, camera_planes_seen=None)
     return Placement(camera, info, sorted(dropped), area)
