@@ -2,9 +2,10 @@
 
     python benchmarks/render.py [--scene default] [--n 3] [--width 630 --height 504 --spp 64]
 
-Prints one markdown table: per sample, scene build, Mitsuba load, render, labels, writing, and
-total / render. Targets: labels <= 5% of the render; everything but the render <= 10%.
-The first sample includes Dr.Jit kernel compilation and is reported separately from the mean.
+Prints one markdown table: per sample, sizing the render template (first sample of a process
+only), scene build, Mitsuba load, render, labels, writing, and total / render. Targets: labels
+<= 5% of the render; everything but the render <= 10%. The first sample includes the template and
+Dr.Jit kernel compilation and is reported separately from the mean.
 """
 
 from __future__ import annotations
@@ -54,18 +55,18 @@ def main() -> int:
             shutil.rmtree(out, ignore_errors=True)
         for label, chosen in (("first (compiles)", records[:1]), (f"mean of next {args.n}", records[1:])):
             t = {k: float(np.mean([r["timings"].get(k, 0.0) for r in chosen])) for k in
-                 ("build_s", "load_s", "render_s", "labels_s", "write_s", "total_s")}
+                 ("template_s", "build_s", "load_s", "render_s", "labels_s", "write_s", "total_s")}
             rows.append((scene_file.stem, label, t))
         variant = _STATE.variant
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}; variant {variant}; date {datetime.date.today()}")
     print(f"command: python benchmarks/render.py {' '.join(sys.argv[1:])}")
     print(f"{args.width}x{args.height}, {args.spp} spp\n")
-    print("| family | samples | build s | load s | render s | labels s | write s | total s | labels/render | non-render/render | total/render |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| family | samples | template s | build s | load s | render s | labels s | write s | total s | labels/render | non-render/render | total/render |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for family, label, t in rows:
         non_render = t["total_s"] - t["render_s"]
-        print(f"| {family} | {label} | {t['build_s']:.3f} | {t['load_s']:.3f} | {t['render_s']:.2f} | "
+        print(f"| {family} | {label} | {t['template_s']:.2f} | {t['build_s']:.3f} | {t['load_s']:.3f} | {t['render_s']:.2f} | "
               f"{t['labels_s']:.3f} | {t['write_s']:.3f} | {t['total_s']:.2f} | "
               f"{100 * t['labels_s'] / t['render_s']:.1f}% | {100 * non_render / t['render_s']:.1f}% | "
               f"{t['total_s'] / t['render_s']:.3f} |")

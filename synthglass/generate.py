@@ -194,18 +194,32 @@ class _WorkerState:
     family: object = None
     family_key: str = ""
     variant: str = ""
+    reserved: tuple | None = None  # the render settings the template was sized for
+    warmup_scenes: int = 0
+
+
+# Before its first sample a process sizes its Mitsuba template (render/template.py) for this many
+# scenes of its family, drawn from a fixed seed: every process of every run of the family then
+# builds the same template, compiles its kernels once (or finds them in Dr.Jit's disk cache), and
+# rarely has to grow it. Scene building is cheap next to one kernel compilation.
+TEMPLATE_WARMUP_SCENES = 32
+TEMPLATE_WARMUP_SEED = 0
 
 
 _STATE = _WorkerState()
 
 
-def init_worker(scene_file: str, variant: str | None, threads: int | None) -> None:
-    """Load the family and select the Mitsuba variant once per process."""
+def init_worker(scene_file: str, variant: str | None, threads: int | None,
+                warmup_scenes: int = TEMPLATE_WARMUP_SCENES) -> None:
+    """Load the family and select the Mitsuba variant once per process; warmup_scenes: scenes to
+    size the render template for before the first sample (fewer for short runs)."""
     from synthglass import config as family_config
     from synthglass.render.variant import select_variant
 
     _STATE.family = family_config.load_family(Path(scene_file))
     _STATE.family_key = scene_file
+    _STATE.reserved = None
+    _STATE.warmup_scenes = int(warmup_scenes)
     _STATE.variant = select_variant(variant, threads=threads)
 
 
@@ -219,6 +233,11 @@ def render_sample(out: str, index: int, seed: int, settings: RenderSettings, con
     out_dir = Path(out)
     final = out_dir / f"{index:06d}"
     timings = {}
+    film = (settings.width, settings.height, settings.spp, settings.max_depth)
+    if _STATE.reserved != film:
+        start = time.perf_counter()
+        _reserve_template(film)
+        timings["template_s"] = time.perf_counter() - start
     start = time.perf_counter()
     scene = build_scene(_STATE.family, sample_rng(seed, index))
     timings["build_s"] = time.perf_counter() - start
@@ -329,6 +348,20 @@ def render_sample(out: str, index: int, seed: int, settings: RenderSettings, con
         "panes_visible": int(sum(1 for p in labels.planes if p["pixels"] > 0)),
         "timings": {k: round(float(v), 4) for k, v in timings.items()},
     }
+
+
+def _reserve_template(film: tuple) -> None:
+    from synthglass.render.mitsuba import reserve_scenes
+    from synthglass.scene import build_scene, sample_rng
+
+    scenes = []
+    for i in range(_STATE.warmup_scenes):
+        try:
+            scenes.append(build_scene(_STATE.family, sample_rng(TEMPLATE_WARMUP_SEED, i)))
+        except Exception:  # a scene that cannot be built only leaves the template smaller
+            continue
+    reserve_scenes(scenes, *film)
+    _STATE.reserved = film
 
 
 def _fsync_tree(folder: Path) -> None:
@@ -536,8 +569,10 @@ class _executor:
     def __enter__(self):
         if self.job.backend == "ray":
             return self._enter_ray()
+        # A short run sizes its template for as many scenes as it renders, at most.
+        warmup = min(TEMPLATE_WARMUP_SCENES, self.count)
         if self.job.workers == 1 and self.count <= self.SAMPLES_PER_WORKER:
-            init_worker(str(self.job.scene_file), self.variant, self.threads)
+            init_worker(str(self.job.scene_file), self.variant, self.threads, warmup)
             return lambda tasks: (safe_render_sample(*task) for task in tasks)
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -546,7 +581,7 @@ class _executor:
             max_workers=self.job.workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=init_worker,
-            initargs=(str(self.job.scene_file), self.variant, self.threads),
+            initargs=(str(self.job.scene_file), self.variant, self.threads, warmup),
             max_tasks_per_child=self.SAMPLES_PER_WORKER,
         )
 
@@ -569,9 +604,10 @@ class _executor:
         threads = self.job.threads or 1
         remote = ray.remote(num_cpus=threads, max_retries=0)(_ray_render_sample)
         scene_file, variant = str(self.job.scene_file.resolve()), self.variant
+        warmup = min(TEMPLATE_WARMUP_SCENES, self.count)
 
         def submit(tasks):
-            pending = [remote.remote(scene_file, variant, threads, *task) for task in tasks]
+            pending = [remote.remote(scene_file, variant, threads, warmup, *task) for task in tasks]
             while pending:
                 ready, pending = ray.wait(pending, num_returns=1)
                 yield ray.get(ready[0])
@@ -593,8 +629,8 @@ def import_ray():
     return ray
 
 
-def _ray_render_sample(scene_file, variant, threads, out, index, seed, settings, config_sha256):
+def _ray_render_sample(scene_file, variant, threads, warmup, out, index, seed, settings, config_sha256):
     """A Ray task: one sample, with the worker process set up on its first task."""
     if _STATE.family_key != scene_file:
-        init_worker(scene_file, variant, threads)
+        init_worker(scene_file, variant, threads, warmup)
     return safe_render_sample(str(Path(out).resolve()), index, seed, settings, config_sha256)

@@ -279,11 +279,11 @@ def test_unknown_monitor_is_refused_before_anything_is_written(rendered, tmp_pat
 def test_loss_falls_on_a_fixed_batch(rendered, tmp_path):
     """Two samples, no augmentation, one batch per epoch: the tiny model must fit them."""
     config = smoke_config(rendered, "data.max_samples=2", "data.hflip=0", "data.vflip=0", "train.max_steps=null",
-                          "train.epochs=10", "train.val_every=100", "optim.lr=1e-3")
+                          "train.epochs=20", "train.val_every=100", "optim.lr=1e-3")
     train(config, tmp_path / "fit", device="cpu", origin="test")
     rows = read_csv(tmp_path / "fit" / "train.csv")
     total = [float(row["loss_total"]) for row in rows]
-    assert len(total) == 10
+    assert len(total) == 20
     assert total[-1] < 0.5 * total[0]
     for term in ("loss_seg", "loss_plane"):
         assert float(rows[-1][term]) < float(rows[0][term])

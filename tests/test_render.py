@@ -86,8 +86,10 @@ def test_pane_keeps_its_shape_id_and_hits_lie_on_its_plane(hits):
     on_pane = found["shape_id"] == "pane_1"
     np.testing.assert_array_equal(on_pane, expected)
     assert np.abs(found["position"][on_pane][:, 2] - PANE_Z).max() < 1e-5
+    # Besides the scene's shapes: the bounds and the pad light every SceneSpec has (scene_spec.py).
     assert set(found["ids"]) == {
-        "pane_1", "surface_0_floor", "surface_1_back-wall", "surface_2_bright-box", "light_0"}
+        "pane_1", "surface_0_floor", "surface_1_back-wall", "surface_2_bright-box", "light_0", "bounds",
+        "pad_light"}
     assert (found["shape_id"][-1] == "surface_0_floor").all()
     assert np.abs(found["position"][-1, :, 1]).max() < 1e-5
 
@@ -278,8 +280,8 @@ def test_scene_xml_loads_and_renders_the_same_pixels(render, tmp_path):
     ids = sorted(shape.id() for shape in loaded.shapes())
     assert ids == sorted([f"pane_{k}" for k in range(1, 6)] + [
         "surface_0_floor", "surface_1_back-wall", "surface_2_bright-box", "surface_3_plastic-0",
-        "surface_4_metal-1", "surface_5_metal-2", "light_0"])
-    assert len(loaded.emitters()) == 4
+        "surface_4_metal-1", "surface_5_metal-2", "light_0", "bounds", "pad_light"])
+    assert len(loaded.emitters()) == 6  # area, sky, sun, point and the two pads
     from_file = np.array(mi.render(loaded), dtype=np.float32)
     del loaded
     np.testing.assert_array_equal(from_file, direct)

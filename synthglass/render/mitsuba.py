@@ -1,11 +1,12 @@
 """Render a Scene with Mitsuba 3: the project's only path tracer.
 
-`render_scene` loads the scene's `SceneSpec` (see scene_spec.py: meshes, BSDFs, emitters) into a
-Mitsuba scene with `optimize=False` (so the loader never merges panes that share a BSDF: pane k
-stays the shape `pane_<k>`), renders it with `volpath` and a `box` reconstruction filter (the
-default Gaussian filter splats samples into neighbouring pixels in a thread-dependent order, so
-LLVM renders would differ from run to run), and frees it before returning: Dr.Jit bakes object
-ids into its kernels, and a scene left alive would make every later scene compile anew.
+`render_scene` writes the scene's `SceneSpec` (see scene_spec.py: meshes, BSDFs, emitters) into
+this process's `SceneTemplate` (template.py: one live Mitsuba scene refilled per sample, so that
+Dr.Jit compiles its kernels once per family rather than once per sample) and renders it with
+`volpath` and a `box` reconstruction filter (the default Gaussian filter splats samples into
+neighbouring pixels in a thread-dependent order, so LLVM renders would differ from run to run).
+`pixel_hits` loads a one-off scene with one shape per MeshSpec (`optimize=False`, so the loader
+never merges panes that share a BSDF: pane k stays the shape `pane_<k>`) and frees it.
 
 Call `synthglass.render.variant.select_variant` once per process before anything here.
 """
@@ -15,47 +16,17 @@ from __future__ import annotations
 import gc
 import time
 
-import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 from synthglass.render import tonemap
-from synthglass.render.scene_spec import (
-    RGB, Matrix, MeshSpec, Point, SceneSpec, TextureRef, Vector, scene_spec,
-)
+from synthglass.render.scene_spec import MeshSpec, SceneSpec, scene_spec
+from synthglass.render.template import SceneTemplate, bitmap_loader, plugin_value
 from synthglass.scene.types import Scene
 
 # Samples per pixel of the albedo/normal guide pass (first-hit quantities: a few samples anti-alias).
 GUIDE_SPP = 4
 GUIDE_AOVS = "albedo:albedo,normal:sh_normal"
-
-
-class _Converter:
-    """Turns SceneSpec plugin descriptions into what mi.load_dict takes, one mi.Bitmap per image."""
-
-    def __init__(self, spec: SceneSpec) -> None:
-        self.spec = spec
-        self.bitmaps: dict[str, mi.Bitmap] = {}
-
-    def bitmap(self, key: str) -> mi.Bitmap:
-        if key not in self.bitmaps:
-            self.bitmaps[key] = mi.Bitmap(np.ascontiguousarray(self.spec.images[key], dtype=np.float32))
-        return self.bitmaps[key]
-
-    def value(self, value):
-        if isinstance(value, dict):
-            return {name: self.value(item) for name, item in value.items()}
-        if isinstance(value, RGB):
-            return {"type": "rgb", "value": list(value.value)}
-        if isinstance(value, Vector):
-            return mi.ScalarVector3f(value.value)
-        if isinstance(value, Point):
-            return mi.ScalarPoint3f(value.value)
-        if isinstance(value, Matrix):
-            return mi.ScalarTransform4f(np.array(value.rows, dtype=np.float64))
-        if isinstance(value, TextureRef):
-            return self.bitmap(value.key)
-        return value
 
 
 def _mesh(spec: MeshSpec, bsdf, emitter) -> mi.Mesh:
@@ -76,29 +47,51 @@ def _mesh(spec: MeshSpec, bsdf, emitter) -> mi.Mesh:
 
 
 def load_spec(spec: SceneSpec) -> mi.Scene:
-    """A live Mitsuba scene of `spec`; shape ids are the MeshSpec ids."""
-    convert = _Converter(spec)
-    bsdfs = {key: mi.load_dict(convert.value(description)) for key, description in spec.bsdfs.items()}
+    """A one-off live Mitsuba scene of `spec`, one shape per MeshSpec (ids kept): for first-hit
+    queries. Renders go through the process's SceneTemplate instead."""
+    bitmap = bitmap_loader(spec.images)
+    bsdfs = {key: mi.load_dict(plugin_value(description, bitmap)) for key, description in spec.bsdfs.items()}
     description: dict = {
         "type": "scene",
-        "integrator": convert.value(spec.integrator),
-        "sensor": convert.value(spec.sensor),
+        "integrator": plugin_value(spec.integrator, bitmap),
+        "sensor": plugin_value(spec.sensor, bitmap),
     }
     for key, emitter in spec.emitters.items():
-        description[key] = convert.value(emitter)
+        description[key] = plugin_value(emitter, bitmap)
     for mesh in spec.meshes:
-        emitter = mi.load_dict(convert.value(mesh.emitter)) if mesh.emitter is not None else None
+        emitter = mi.load_dict(plugin_value(mesh.emitter, bitmap)) if mesh.emitter is not None else None
         description[mesh.id] = _mesh(mesh, bsdfs[mesh.bsdf], emitter)
     return mi.load_dict(description, optimize=False)
 
 
 def _free() -> None:
-    """Collect what the caller's `del` left in reference cycles, so that no Mitsuba object of the
-    scene stays registered: the next scene then gets the same object ids and the same kernels.
-    Scenes of a family differ in their counts of shapes and emitters, so each compiles a kernel;
-    dropping them from the in-memory cache keeps long runs flat (Dr.Jit's disk cache keeps them)."""
+    """Collect what the caller's `del` left in reference cycles, so that no Mitsuba object of a
+    one-off scene stays registered (its ids would enter the next kernels)."""
     gc.collect()
-    dr.flush_kernel_cache()
+
+
+# One template per film size, spp and path depth in this process (a render job uses one).
+_TEMPLATES: dict[tuple, SceneTemplate] = {}
+
+
+def template_for(width: int, height: int, spp: int, max_depth: int) -> SceneTemplate:
+    """This process's SceneTemplate for renders of these settings (created on first use)."""
+    key = (int(width), int(height), int(spp), int(max_depth))
+    if key not in _TEMPLATES:
+        for other in _TEMPLATES.values():
+            other.close()  # one live template at a time: its kernels are the only ones kept
+        _TEMPLATES.clear()
+        _TEMPLATES[key] = SceneTemplate()
+    return _TEMPLATES[key]
+
+
+def reserve_scenes(scenes, width: int, height: int, spp: int, max_depth: int) -> None:
+    """Size this process's template for `scenes` before rendering (see SceneTemplate.reserve):
+    a render job passes scenes of its family, so that its samples compile nothing new."""
+    if mi.variant().startswith("scalar"):
+        return
+    specs = (scene_spec(scene, width, height, spp, max_depth, 0) for scene in scenes)
+    template_for(width, height, spp, max_depth).reserve(specs)
 
 
 def render_scene(
@@ -120,9 +113,15 @@ def render_scene(
     """
     start = time.perf_counter()
     spec = scene_spec(scene, width, height, spp, max_depth, seed)
-    mi_scene = load_spec(spec)
+    if mi.variant().startswith("scalar"):
+        # Nothing is compiled in scalar variants: a one-off scene (its sampler holds the seed).
+        mi_scene, render_seed = load_spec(spec), 0
+    else:
+        # The template's sampler is shared; this sample's seed goes to mi.render (as data).
+        mi_scene = template_for(width, height, spp, max_depth).load(spec)
+        render_seed = int(spec.sensor["sampler"]["seed"])
     loaded = time.perf_counter()
-    image = mi.render(mi_scene, spp=spp, seed=0)
+    image = mi.render(mi_scene, spp=spp, seed=render_seed)
     radiance = np.array(image, dtype=np.float32)[..., :3]
     del image
     rendered = time.perf_counter()
@@ -130,7 +129,8 @@ def render_scene(
     timings = {"load_s": loaded - start, "render_s": rendered - loaded}
     if guides:
         aov = mi.load_dict({"type": "aov", "aovs": GUIDE_AOVS})
-        channels = np.array(mi.render(mi_scene, integrator=aov, spp=GUIDE_SPP, seed=0), dtype=np.float32)
+        channels = np.array(mi.render(mi_scene, integrator=aov, spp=GUIDE_SPP, seed=render_seed),
+                            dtype=np.float32)
         result["albedo"] = np.ascontiguousarray(channels[..., 0:3])
         result["normal"] = np.ascontiguousarray(channels[..., 3:6])
         del aov, channels

@@ -21,6 +21,14 @@ Materials (roughness is the GGX alpha throughout):
   A texture replaces base_color and tiles in metres through the mesh UVs: one tile is
   `texture_size_m` wide and texture_size_m * h / w tall, its top-left pixel at the rect's
   (-axis_u, +axis_v) corner, columns along axis_u, rows along -axis_v.
+- Smooth slabs snap their IOR to a reflectance grid (`slab_ior`): `dielectric` compiles its IOR
+  into code, so a continuous IOR would compile a kernel per value.
+
+Lights: standalone emitters come in a fixed order (the pad, the environment, suns, points), then
+the area lights as meshes, then the pad light; a plain sky is an environment map of one colour.
+Every spec also holds `bounds` (two zero-area triangles fixing the bounding box) and the two dark
+pads (see PAD_WEIGHT): with them, render/template.py can render every scene of a family with one
+compiled kernel and still give each sample the pixels of its own plain load (and of scene.xml).
 """
 
 from __future__ import annotations
@@ -30,11 +38,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synthglass.scene.lighting import SKY_SHAPE
 from synthglass.scene.types import (
     AreaLight, Box, Camera, GlassMaterial, Material, PointLight, Rect, Scene, SkyLight, SunLight,
 )
 
 INTEGRATOR = "volpath"
+# Two dark lights in every scene, first and last in Mitsuba's emitter list, with a tiny sampling
+# weight: Mitsuba compiles the first and last light of nonzero weight into its code, and these
+# keep both ends fixed, so that the zero-weight lights of render/template.py's empty slots change
+# neither the code nor any sample. (They take 2e-6 of the light samples and add nothing.)
+PAD_WEIGHT = 1e-6
+PAD_EMITTER = "pad"
+PAD_LIGHT = "pad_light"
+# Smooth slabs (`dielectric`) take their IOR as a constant of the compiled code, so it is snapped
+# to a grid of normal-incidence reflectances ((n-1)/(n+1))^2 = 0.04 * 1.1^k (within +-5 % of the
+# drawn reflectance); thin sheets and rough slabs take any IOR as data.
+_SLAB_REFLECTANCE_BASE, _SLAB_REFLECTANCE_STEP = 0.04, 1.1
+# Every scene's bounding box includes the cube [-BOUNDS_M, BOUNDS_M]^3 (two zero-area triangles
+# at its corners, never hit): a sun's shadow rays start on the box's bounding sphere, and a box
+# that does not change from scene to scene keeps both that sphere and the compiled code fixed.
+BOUNDS_M = 2000.0
+# A 1 mm square just inside the bounds' far corner, facing away from everything: where the last
+# pad light and every empty area-light slot sit (an area light needs a surface; none can be seen).
+HIDDEN_LIGHT_VERTICES = np.array(
+    [[0.0, 0.0, 0.0], [0.0, 0.001, 0.0], [0.001, 0.001, 0.0], [0.001, 0.0, 0.0]], dtype=np.float32
+) + np.float32(BOUNDS_M - 1.0)
 # Faces of a Rect's 4 corners (Rect.corners() order) as 2 counter-clockwise triangles.
 _QUAD_FACES = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
 
@@ -108,6 +137,24 @@ class SceneSpec:
     integrator: dict
 
 
+_PAD = {"type": "point", "position": Point((0.0, 0.0, 0.0)), "intensity": RGB((0.0, 0.0, 0.0)),
+        "sampling_weight": PAD_WEIGHT}
+_PAD_LIGHT = {"type": "area", "radiance": RGB((0.0, 0.0, 0.0)), "sampling_weight": PAD_WEIGHT}
+
+
+def slab_ior(ior: float) -> float:
+    """The IOR a smooth slab renders with: `ior` snapped to the reflectance grid (module top)."""
+    root = (float(ior) - 1.0) / (float(ior) + 1.0)
+    if root <= 0.0:
+        return 1.0
+    step = round(np.log(root * root / _SLAB_REFLECTANCE_BASE) / np.log(_SLAB_REFLECTANCE_STEP))
+    reflectance = _SLAB_REFLECTANCE_BASE * _SLAB_REFLECTANCE_STEP ** step
+    if reflectance >= 1.0:
+        return float(ior)
+    root = float(np.sqrt(reflectance))
+    return round((1.0 + root) / (1.0 - root), 6)
+
+
 def _rgb(color) -> RGB:
     return RGB(tuple(float(c) for c in color))
 
@@ -153,7 +200,8 @@ def glass_bsdf(glass: GlassMaterial, slab: bool) -> dict:
     ior = float(glass.ior)
     rough = float(glass.roughness) > 0.0
     if slab:
-        bsdf = {"type": "roughdielectric" if rough else "dielectric", "int_ior": ior, "ext_ior": 1.0,
+        bsdf = {"type": "roughdielectric" if rough else "dielectric",
+                "int_ior": ior if rough else slab_ior(ior), "ext_ior": 1.0,
                 "specular_transmittance": _rgb(np.sqrt(tint))}
         if rough:
             bsdf.update(distribution="ggx", alpha=float(glass.roughness))
@@ -279,7 +327,11 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
         key = registry.bsdf(opaque_bsdf(material, texture), "material")
         meshes.append(MeshSpec(f"surface_{index}_{safe_name(surface.name)}", vertices, faces, uvs, key))
 
-    emitters: dict[str, dict] = {}
+    # Standalone emitters in a fixed order (environment, suns, points, pad): the order of Mitsuba's
+    # emitter list decides which light a sample picks, and render/template.py fills its slots so.
+    environment: dict[str, dict] = {}
+    suns: dict[str, dict] = {}
+    points: dict[str, dict] = {}
     skies = [light for light in scene.lights if isinstance(light, SkyLight)]
     if len(skies) > 1:
         raise ValueError(f"Mitsuba takes one environment light per scene, this scene has {len(skies)}")
@@ -290,18 +342,24 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
             emitter = {"type": "area", "radiance": _rgb(light.radiance)}
             meshes.append(MeshSpec(f"light_{index}", vertices, faces, uvs, key, emitter))
         elif isinstance(light, SunLight):
-            emitters[f"light_{index}"] = {"type": "directional", "direction": Vector(_vec(light.direction)),
-                                          "irradiance": _rgb(light.irradiance)}
+            suns[f"light_{index}"] = {"type": "directional", "direction": Vector(_vec(light.direction)),
+                                      "irradiance": _rgb(light.irradiance)}
         elif isinstance(light, PointLight):
-            emitters[f"light_{index}"] = {"type": "point", "position": Point(_vec(light.position)),
-                                          "intensity": _rgb(light.intensity)}
+            points[f"light_{index}"] = {"type": "point", "position": Point(_vec(light.position)),
+                                        "intensity": _rgb(light.intensity)}
         elif isinstance(light, SkyLight):
-            if light.image is None:
-                emitters[f"light_{index}"] = {"type": "constant", "radiance": _rgb(light.radiance)}
-            else:
-                emitters[f"light_{index}"] = {"type": "envmap", "bitmap": registry.image(light.image)}
+            # A plain sky is a uniform image of the usual sky size: one environment kind per family.
+            image = light.image if light.image is not None else np.broadcast_to(
+                np.asarray(light.radiance, dtype=np.float32), (*SKY_SHAPE, 3))
+            environment[f"light_{index}"] = {"type": "envmap", "bitmap": registry.image(image)}
         else:
             raise TypeError(f"cannot render a light of type {type(light).__name__}")
+    emitters = {PAD_EMITTER: dict(_PAD), **environment, **suns, **points}
+
+    corners = np.repeat(np.array([[-BOUNDS_M] * 3, [BOUNDS_M] * 3], dtype=np.float32), 2, axis=0)
+    unlit = registry.bsdf({"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}, "emitter_surface")
+    meshes.append(MeshSpec("bounds", corners, np.array([[0, 1, 0], [2, 3, 2]], dtype=np.uint32), None, unlit))
+    meshes.append(MeshSpec(PAD_LIGHT, HIDDEN_LIGHT_VERTICES.copy(), _QUAD_FACES.copy(), None, unlit, dict(_PAD_LIGHT)))
 
     camera = scene.camera
     sensor = {

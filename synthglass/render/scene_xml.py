@@ -1,14 +1,15 @@
 """Export a Scene as a Mitsuba 3 `scene.xml` with its meshes (PLY) and images (EXR) beside it.
 
-The file describes the same SceneSpec that `render_scene` loads (same triangles, UVs, BSDFs,
-sensor, sampler seed), so `mi.render(mi.load_file(".../scene.xml"))` repeats the sample's render
-on the same machine, variant and thread count. Layout, all paths relative to the XML file:
+The file describes the same SceneSpec that `render_scene` renders (same triangles, UVs, BSDFs,
+lights in the same order, sensor, sampler seed), so `mi.render(mi.load_file(".../scene.xml"))`
+repeats the sample's render on the same machine, variant and thread count. Layout, all paths relative to the XML file:
 
     scene.xml
     meshes/<shape id>.ply      binary PLY, float32 positions, UVs as vertex properties s, t
     textures/<image key>.exr   float32 linear RGB (textures and the sky's environment map)
 
-Shape ids are those of the render: `pane_<k>`, `surface_<i>_<name>`, `light_<i>`.
+Shape ids are those of the render: `pane_<k>`, `surface_<i>_<name>`, `light_<i>`, plus `bounds`
+and `pad_light` (see scene_spec.py: they are never seen and keep the render's light sampling).
 """
 
 from __future__ import annotations

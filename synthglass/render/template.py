@@ -1,0 +1,466 @@
+"""One Mitsuba scene kept alive per process and refilled through `mi.traverse` for every sample.
+
+Why: Dr.Jit compiles one megakernel per distinct scene *structure*. The number of shapes and
+emitters, the classes and scalar (non-opaque) parameters of every live BSDF, shape and emitter,
+texture resolutions, object ids and the data layout of its calls all end up in its code; opaque
+parameter values do not. Loading a fresh scene per sample therefore compiled a new kernel (about
+0.8 s on 2 cores) for every sample. A `SceneTemplate` holds a fixed set of *slots* instead:
+
+- a mesh slot: one triangle mesh with its own BSDF (and, for area lights, its own `area`
+  emitter); every mesh of a SceneSpec that shares a BSDF goes into one slot, each area light into
+  a slot of its own;
+- an emitter slot: the pad, an environment map, a directional or a point light.
+
+Slots are grouped by *kind*: the plugin structure plus every scalar parameter that Mitsuba bakes
+into code (read off `mi.traverse` of a freshly loaded plugin). A sample's values (geometry,
+colours, IORs, textures, radiances, camera, emitter sampling weights) are written into the slots
+of its kinds as fresh, evaluated variables, and the kernel stays the same. A scene that needs a
+kind or more slots than the template has rebuilds it with room to spare (`_Layout.grown`);
+`reserve` sizes it for many scenes at once, which a render job does before its first sample.
+
+Pixels do not depend on the layout or on what was rendered before (tested): an empty mesh slot
+holds a 1 mm square hidden in a corner of the fixed bounds (scene_spec.py), never hit, and an empty
+emitter slot has sampling weight 0, which with the pads' fixed first and last emitters changes no
+sample. Slots are filled in the SceneSpec's order, which is scene.xml's, so a sample renders the
+same bytes as its scene.xml and as any other process that renders it.
+
+Measured residue (BENCHMARKS.md): Dr.Jit still picks the alignment of a few call-data loads from
+the data of all instances, so about one sample in seven compiles a variant kernel, which is then
+cached like the others.
+"""
+
+from __future__ import annotations
+
+import gc
+from dataclasses import dataclass, field
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from synthglass.render.scene_spec import (
+    HIDDEN_LIGHT_VERTICES, PAD_EMITTER, PAD_LIGHT, RGB, Matrix, MeshSpec, Point, SceneSpec, TextureRef,
+    Vector,
+)
+
+_QUAD = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+# Emitter slot categories in the order Mitsuba's emitter list (and scene.xml) has them; the pads
+# (scene_spec.py) open and close the list.
+_EMITTER_ORDER = {PAD_EMITTER: 0, "envmap": 1, "directional": 2, "point": 3}
+
+
+def plugin_value(value, bitmap):
+    """A SceneSpec plugin value as `mi.load_dict` takes it; bitmap(key) gives an image's mi.Bitmap."""
+    if isinstance(value, dict):
+        return {name: plugin_value(item, bitmap) for name, item in value.items()}
+    if isinstance(value, RGB):
+        return {"type": "rgb", "value": list(value.value)}
+    if isinstance(value, Vector):
+        return mi.ScalarVector3f(value.value)
+    if isinstance(value, Point):
+        return mi.ScalarPoint3f(value.value)
+    if isinstance(value, Matrix):
+        return mi.ScalarTransform4f(np.array(value.rows, dtype=np.float64))
+    if isinstance(value, TextureRef):
+        return bitmap(value.key)
+    return value
+
+
+def _is_opaque_value(value) -> bool:
+    """Whether a traversed parameter is a Dr.Jit array or transform (data the kernel reads) rather
+    than a Python or Scalar* value (baked into the kernel's code)."""
+    name = type(value).__name__
+    return (dr.is_array_v(value) or "Transform" in name) and not name.startswith("Scalar")
+
+
+def _structure(description, images) -> str:
+    """The plugin tree of a description with its values left out (texture sizes kept)."""
+    if isinstance(description, dict):
+        items = (f"{key}:{_structure(value, images)}" for key, value in description.items())
+        return "{" + ",".join(items) + "}"
+    if isinstance(description, TextureRef):
+        return f"image{tuple(images[description.key].shape)}"
+    if isinstance(description, (RGB, Vector, Point, Matrix, float, int)) and not isinstance(description, bool):
+        return "#"
+    return repr(description)
+
+
+def _signature(description: dict, images, loaded) -> tuple:
+    """A plugin's kind: its structure plus the parameters Mitsuba bakes into code."""
+    params = mi.traverse(loaded)
+    baked = []
+    for key in sorted(params.keys()):
+        value = params[key]
+        if _is_opaque_value(value):
+            shape = tuple(value.shape) if isinstance(value, mi.TensorXf) else ()
+            baked.append((key, type(value).__name__, shape))
+        else:
+            baked.append((key, repr(value)))
+    return (_structure(description, images), tuple(baked))
+
+
+@dataclass(frozen=True)
+class MeshKind:
+    bsdf: tuple
+    emitter: tuple | None
+    has_uvs: bool
+    pad: bool = False  # the closing pad light
+
+    @property
+    def rank(self) -> int:
+        """Slot order: plain meshes, area lights, the pad light (Mitsuba lists their emitters so)."""
+        return 2 if self.pad else int(self.emitter is not None)
+
+
+@dataclass(frozen=True)
+class EmitterKind:
+    category: str
+    signature: tuple
+
+
+@dataclass
+class _Example:
+    """A plugin description with the images it names: what a slot of its kind is loaded from."""
+
+    description: dict
+    images: dict
+
+    def load(self):
+        return mi.load_dict(plugin_value(self.description, bitmap_loader(self.images)))
+
+
+@dataclass
+class _Fresh:
+    """A sample's plugin loaded on its own, to read its kind and parameter values from."""
+
+    example: _Example
+    loaded: object
+    kind: tuple
+
+
+@dataclass
+class _MeshGroup:
+    """Meshes of one slot: all meshes sharing a BSDF, or one area light."""
+
+    meshes: list[MeshSpec]
+    bsdf: _Fresh
+    emitter: _Fresh | None
+    has_uvs: bool
+
+    @property
+    def kind(self) -> MeshKind:
+        return MeshKind(self.bsdf.kind, self.emitter.kind if self.emitter else None, self.has_uvs,
+                        self.meshes[0].id == PAD_LIGHT)
+
+
+@dataclass
+class _Needs:
+    """Slots a SceneSpec (or several) needs per kind, with an example plugin per kind."""
+
+    meshes: dict = field(default_factory=dict)
+    emitters: dict = field(default_factory=dict)
+    examples: dict = field(default_factory=dict)
+
+    def add(self, groups: list[_MeshGroup], emitters: list) -> None:
+        count: dict = {}
+        for group in groups:
+            count[group.kind] = count.get(group.kind, 0) + 1
+            self.examples.setdefault(group.kind, (group.bsdf.example, group.emitter.example if group.emitter else None))
+        for kind, fresh in emitters:
+            count[kind] = count.get(kind, 0) + 1
+            self.examples.setdefault(kind, fresh.example)
+        for kind, n in count.items():
+            needs = self.meshes if isinstance(kind, MeshKind) else self.emitters
+            needs[kind] = max(needs.get(kind, 0), n)
+
+
+@dataclass
+class _Layout:
+    """Slot counts per kind, in slot order, and the example each kind's slots are loaded from."""
+
+    meshes: dict = field(default_factory=dict)
+    emitters: dict = field(default_factory=dict)
+    examples: dict = field(default_factory=dict)
+
+    def fits(self, needs: _Needs) -> bool:
+        return (all(self.meshes.get(k, 0) >= n for k, n in needs.meshes.items())
+                and all(self.emitters.get(k, 0) >= n for k, n in needs.emitters.items()))
+
+    def grown(self, needs: _Needs) -> "_Layout":
+        meshes = dict(self.meshes)
+        for kind, need in needs.meshes.items():
+            meshes[kind] = max(meshes.get(kind, 0), _room(need))
+        emitters = dict(self.emitters)
+        for kind, need in needs.emitters.items():
+            if kind.category == "envmap":  # one environment emitter per scene: a new kind replaces the old
+                emitters = {k: n for k, n in emitters.items() if k.category != "envmap"}
+                emitters[kind] = 1
+            else:
+                emitters[kind] = max(emitters.get(kind, 0), _room(need))
+        return _Layout(dict(sorted(meshes.items(), key=lambda item: item[0].rank)),
+                       dict(sorted(emitters.items(), key=lambda item: _EMITTER_ORDER[item[0].category])),
+                       {**self.examples, **needs.examples})
+
+
+def _room(need: int) -> int:
+    """Slots for `need` (>= 1): the next power of two, so that growth happens a few times only."""
+    return 1 << max(0, int(need) - 1).bit_length()
+
+
+def bitmap_loader(images: dict):
+    """bitmap(key) for plugin_value: one mi.Bitmap per image key."""
+    cache: dict[str, mi.Bitmap] = {}
+
+    def bitmap(key):
+        if key not in cache:
+            cache[key] = mi.Bitmap(np.ascontiguousarray(images[key], dtype=np.float32))
+        return cache[key]
+
+    return bitmap
+
+
+def _images_named(description, images: dict) -> dict:
+    """The images a plugin description refers to."""
+    if isinstance(description, dict):
+        named = {}
+        for value in description.values():
+            named.update(_images_named(value, images))
+        return named
+    if isinstance(description, TextureRef):
+        return {description.key: images[description.key]}
+    return {}
+
+
+def _film_key(spec: SceneSpec) -> tuple:
+    """What a template is built for: film, samples per pixel and integrator."""
+    return (repr(spec.sensor["film"]), spec.sensor["sampler"]["sample_count"], repr(spec.integrator))
+
+
+class SceneTemplate:
+    """A live Mitsuba scene of fixed slots for one film size, spp and integrator.
+
+    `load(spec)` writes a SceneSpec into the slots (rebuilding the template first when the spec
+    does not fit) and returns the live scene, ready for `mi.render(scene, seed=...)`.
+    `reserve(specs)` sizes the template for many specs at once, before any is rendered.
+    `rebuilds` counts template builds, the occasions on which new kernels get compiled.
+    """
+
+    def __init__(self) -> None:
+        self.layout = _Layout()
+        self.scene = None
+        self.params = None
+        self.rebuilds = 0
+        self._film = None
+        self._box = None
+        self._slots_meshes: dict[MeshKind, list[str]] = {}
+        self._slots_emitters: dict[EmitterKind, list[str]] = {}
+
+    # Reading a spec --------------------------------------------------------------------------
+
+    @staticmethod
+    def _fresh(description: dict, images: dict, bitmap) -> _Fresh:
+        loaded = mi.load_dict(plugin_value(description, bitmap))
+        example = _Example(description, _images_named(description, images))
+        return _Fresh(example, loaded, _signature(description, images, loaded))
+
+    def _read(self, spec: SceneSpec):
+        bitmap = bitmap_loader(spec.images)
+        bsdfs = {key: self._fresh(d, spec.images, bitmap) for key, d in spec.bsdfs.items()}
+        groups: list[_MeshGroup] = []
+        shared: dict = {}
+        for mesh in spec.meshes:
+            has_uvs = mesh.uvs is not None
+            if mesh.emitter is not None:
+                emitter = self._fresh(mesh.emitter, spec.images, bitmap)
+                groups.append(_MeshGroup([mesh], bsdfs[mesh.bsdf], emitter, has_uvs))
+                continue
+            group = shared.get((mesh.bsdf, has_uvs))
+            if group is None:
+                group = shared[(mesh.bsdf, has_uvs)] = _MeshGroup([], bsdfs[mesh.bsdf], None, has_uvs)
+                groups.append(group)
+            group.meshes.append(mesh)
+        # Standalone emitters in the SceneSpec's order (pad, environment, suns, points).
+        emitters = []
+        for key, description in spec.emitters.items():
+            fresh = self._fresh(description, spec.images, bitmap)
+            category = PAD_EMITTER if key == PAD_EMITTER else description["type"]
+            emitters.append((EmitterKind(category, fresh.kind), fresh))
+        return groups, emitters
+
+    # Building the template -------------------------------------------------------------------
+
+    def reserve(self, specs) -> None:
+        """Size the template for every spec in `specs` (of one film) and build it once, so that
+        rendering them (and scenes like them) compiles no more kernels."""
+        needs, first = _Needs(), None
+        for spec in specs:
+            first = first or spec
+            needs.add(*self._read(spec))
+            gc.collect()
+        if first is not None and (self.scene is None or _film_key(first) != self._film
+                                  or not self.layout.fits(needs)):
+            base = self.layout if self.scene is not None and _film_key(first) == self._film else _Layout()
+            self._build(first, base.grown(needs))
+
+    def _build(self, spec: SceneSpec, layout: _Layout) -> None:
+        self.close()
+        description: dict = {
+            "type": "scene",
+            "integrator": plugin_value(spec.integrator, None),
+            # Seed 0 here; each sample's seed is passed to mi.render (it is not a kernel constant).
+            "sensor": plugin_value({**spec.sensor, "sampler": {**spec.sensor["sampler"], "seed": 0}}, None),
+        }
+        self._slots_meshes, self._slots_emitters = {}, {}
+        # Ids sort in slot order, so Mitsuba's emitter list has the same order however it reads them.
+        for rank, (kind, count) in enumerate(layout.emitters.items()):
+            names = [f"e{rank:03d}_{index:04d}" for index in range(count)]
+            for name in names:
+                description[name] = layout.examples[kind].load()
+            self._slots_emitters[kind] = names
+        for rank, (kind, count) in enumerate(layout.meshes.items()):
+            bsdf_example, emitter_example = layout.examples[kind]
+            names = [f"s{rank:03d}_{index:04d}" for index in range(count)]
+            for name in names:
+                emitter = emitter_example.load() if emitter_example is not None else None
+                description[name] = _slot_mesh(name, kind.has_uvs, bsdf_example.load(), emitter)
+            self._slots_meshes[kind] = names
+        self.scene = mi.load_dict(description, optimize=False)
+        self.params = mi.traverse(self.scene)
+        # Loaded values are literals, each compiled into its slot's code; made opaque, every slot
+        # of a kind runs one function whatever it holds (and whether a sample used it yet).
+        for key in self.params.keys():
+            if _is_opaque_value(self.params[key]):
+                self.params[key] = _opaque(self.params[key])
+        self.params.update()
+        self.layout = layout
+        self._film = _film_key(spec)
+        self._box = None
+        self.rebuilds += 1
+        del description
+        gc.collect()
+
+    def close(self) -> None:
+        """Drop the live scene and its kernels (a closed template rebuilds on the next load)."""
+        if self.scene is None:
+            return
+        self.scene = None
+        self.params = None
+        gc.collect()
+        dr.flush_kernel_cache()
+
+    # Filling ---------------------------------------------------------------------------------
+
+    def load(self, spec: SceneSpec) -> mi.Scene:
+        """The template holding `spec`: geometry, materials, lights and camera written in."""
+        groups, emitters = self._read(spec)
+        needs = _Needs()
+        needs.add(groups, emitters)
+        if self.scene is None or _film_key(spec) != self._film or not self.layout.fits(needs):
+            base = self.layout if self.scene is not None and _film_key(spec) == self._film else _Layout()
+            self._build(spec, base.grown(needs))
+        self._fill(spec, groups, emitters)
+        # Emitters read the scene's bounding sphere once (a sun's shadow rays start on it, as a
+        # constant of the code); it is refreshed only when the box changes, i.e. after a rebuild
+        # (SceneSpec's bounds keep it fixed otherwise), so the kernel stays the same.
+        bbox = self.scene.bbox()
+        box = (tuple(bbox.min), tuple(bbox.max))
+        if box != self._box:
+            for emitter in self.scene.emitters():
+                emitter.set_scene(self.scene)
+            self._box = box
+        del groups, emitters, needs
+        gc.collect()  # the fresh plugins must not stay registered: their ids would enter the kernel
+        return self.scene
+
+    def _fill(self, spec: SceneSpec, groups: list[_MeshGroup], emitters) -> None:
+        params = self.params
+        used: set[str] = set()
+        taken: dict = {}
+
+        def next_slot(slots, kind):
+            index = taken.get(kind, 0)
+            taken[kind] = index + 1
+            return slots[kind][index]
+
+        for group in groups:
+            name = next_slot(self._slots_meshes, group.kind)
+            used.add(name)
+            vertices = np.concatenate([m.vertices for m in group.meshes])
+            starts = np.cumsum([0] + [len(m.vertices) for m in group.meshes[:-1]])
+            faces = np.concatenate([m.faces + s for m, s in zip(group.meshes, starts)])
+            uvs = np.concatenate([m.uvs for m in group.meshes]) if group.has_uvs else None
+            _set_geometry(params, name, vertices, faces, uvs)
+            _copy(params, f"{name}.bsdf.", group.bsdf.loaded)
+            if group.emitter is not None:
+                _copy(params, f"{name}.emitter.", group.emitter.loaded)
+                weight = group.emitter.example.description.get("sampling_weight", 1.0)
+                params[f"{name}.emitter.sampling_weight"] = float(weight)
+        for kind, fresh in emitters:
+            name = next_slot(self._slots_emitters, kind)
+            used.add(name)
+            _copy(params, f"{name}.", fresh.loaded)
+            params[f"{name}.sampling_weight"] = float(fresh.example.description.get("sampling_weight", 1.0))
+        # Slots this sample leaves empty: the hidden square, never sampled. Hidden rather than
+        # degenerate: which slots hold no area would otherwise change the code.
+        for kind, names in self._slots_meshes.items():
+            for name in names:
+                if name in used:
+                    continue
+                uvs = np.zeros((4, 2), np.float32) if kind.has_uvs else None
+                _set_geometry(params, name, HIDDEN_LIGHT_VERTICES, _QUAD, uvs)
+                if kind.emitter is not None:
+                    params[f"{name}.emitter.sampling_weight"] = 0.0
+        for names in self._slots_emitters.values():
+            for name in names:
+                if name not in used:
+                    params[f"{name}.sampling_weight"] = 0.0
+        sensor = spec.sensor
+        params["sensor.x_fov"] = mi.Float(float(sensor["fov"]))
+        params["sensor.to_world"] = mi.AffineTransform4f(np.array(sensor["to_world"].rows, dtype=np.float64))
+        params.update()
+
+
+def _slot_mesh(name: str, has_uvs: bool, bsdf, emitter) -> mi.Mesh:
+    """An empty slot's mesh: the hidden square (scene_spec.HIDDEN_LIGHT_VERTICES)."""
+    props = mi.Properties("mesh")
+    props["face_normals"] = True
+    props["bsdf"] = bsdf
+    if emitter is not None:
+        props["emitter"] = emitter
+    vertices, faces = HIDDEN_LIGHT_VERTICES, _QUAD
+    mesh = mi.Mesh(name, len(vertices), len(faces), props, has_vertex_texcoords=has_uvs)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = np.ascontiguousarray(vertices, dtype=np.float32).ravel()
+    params["faces"] = np.ascontiguousarray(faces, dtype=np.uint32).ravel()
+    if has_uvs:
+        params["vertex_texcoords"] = np.zeros(2 * len(vertices), dtype=np.float32)
+    params.update()
+    return mesh
+
+
+def _set_geometry(params, name: str, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray | None) -> None:
+    params[f"{name}.vertex_positions"] = np.ascontiguousarray(vertices, dtype=np.float32).ravel()
+    params[f"{name}.faces"] = np.ascontiguousarray(faces, dtype=np.uint32).ravel()
+    if uvs is not None:
+        params[f"{name}.vertex_texcoords"] = np.ascontiguousarray(uvs, dtype=np.float32).ravel()
+
+
+def _opaque(value):
+    """A new evaluated Dr.Jit variable holding `value`, through host memory.
+
+    Not `dr.make_opaque` on the value itself: Dr.Jit gives equal literals one variable, and two
+    slots sharing a variable get a different data layout (hence different code) than two that
+    do not, so coinciding colours or roughnesses would change the kernel.
+    """
+    if "Transform" in type(value).__name__:
+        return type(value)(np.array(value.matrix))
+    return type(value)(np.array(value))
+
+
+def _copy(params, prefix: str, loaded) -> None:
+    """Write a fresh plugin's opaque parameters into the template's slot `prefix`."""
+    source = mi.traverse(loaded)
+    for key in source.keys():
+        value = source[key]
+        if _is_opaque_value(value):
+            params[prefix + key] = _opaque(value)
