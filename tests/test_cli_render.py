@@ -53,6 +53,8 @@ def test_render_writes_complete_samples(reference_run):
     assert (reference_run / "config.yaml").is_file()
     records = [json.loads(line) for line in (reference_run / "manifest-0-of-1.jsonl").read_text().splitlines()]
     assert sorted(r["index"] for r in records) == [0, 1, 2]
+    # The process sizes its render template once, before its first sample.
+    assert [("template_s" in r["timings"]) for r in sorted(records, key=lambda r: r["index"])] == [True, False, False]
     assert not list(reference_run.glob(".tmp-*"))
 
 

@@ -24,9 +24,10 @@ emitter slot has sampling weight 0, which with the pads' fixed first and last em
 sample. Slots are filled in the SceneSpec's order, which is scene.xml's, so a sample renders the
 same bytes as its scene.xml and as any other process that renders it.
 
-Measured residue (BENCHMARKS.md): Dr.Jit still picks the alignment of a few call-data loads from
-the data of all instances, so about one sample in seven compiles a variant kernel, which is then
-cached like the others.
+Values are written as new variables in Dr.Jit's own memory (`_opaque`): Dr.Jit merges equal
+literals into one variable (slots sharing one get another call-data layout) and maps NumPy arrays
+in place (their addresses then decide the alignment compiled into loads); either made the kernel
+depend on the sample's values.
 """
 
 from __future__ import annotations
@@ -415,8 +416,8 @@ class SceneTemplate:
                 if name not in used:
                     params[f"{name}.sampling_weight"] = 0.0
         sensor = spec.sensor
-        params["sensor.x_fov"] = mi.Float(float(sensor["fov"]))
-        params["sensor.to_world"] = mi.AffineTransform4f(np.array(sensor["to_world"].rows, dtype=np.float64))
+        params["sensor.x_fov"] = _opaque(mi.Float(float(sensor["fov"])))
+        params["sensor.to_world"] = _opaque(mi.AffineTransform4f(np.array(sensor["to_world"].rows, dtype=np.float64)))
         params.update()
 
 
@@ -439,22 +440,29 @@ def _slot_mesh(name: str, has_uvs: bool, bsdf, emitter) -> mi.Mesh:
 
 
 def _set_geometry(params, name: str, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray | None) -> None:
-    params[f"{name}.vertex_positions"] = np.ascontiguousarray(vertices, dtype=np.float32).ravel()
-    params[f"{name}.faces"] = np.ascontiguousarray(faces, dtype=np.uint32).ravel()
+    # Lists, not NumPy arrays: see _opaque.
+    params[f"{name}.vertex_positions"] = mi.Float(np.asarray(vertices, dtype=np.float32).ravel().tolist())
+    params[f"{name}.faces"] = mi.UInt(np.asarray(faces, dtype=np.uint32).ravel().tolist())
     if uvs is not None:
-        params[f"{name}.vertex_texcoords"] = np.ascontiguousarray(uvs, dtype=np.float32).ravel()
+        params[f"{name}.vertex_texcoords"] = mi.Float(np.asarray(uvs, dtype=np.float32).ravel().tolist())
 
 
 def _opaque(value):
-    """A new evaluated Dr.Jit variable holding `value`, through host memory.
+    """A copy of a Dr.Jit value in Dr.Jit's own memory, one new variable per component.
 
-    Not `dr.make_opaque` on the value itself: Dr.Jit gives equal literals one variable, and two
-    slots sharing a variable get a different data layout (hence different code) than two that
-    do not, so coinciding colours or roughnesses would change the kernel.
+    Not `dr.make_opaque` on the value: Dr.Jit gives equal literals one variable, and slots that
+    share a variable get another call-data layout (another kernel) than slots that do not. Not a
+    NumPy array either: Dr.Jit maps NumPy's memory, and compiles loads from it with an alignment
+    that depends on where NumPy put it. A Python list is copied.
     """
-    if "Transform" in type(value).__name__:
-        return type(value)(np.array(value.matrix))
-    return type(value)(np.array(value))
+    name = type(value).__name__
+    if "Transform" in name:
+        return type(value)(_opaque(value.matrix))
+    if isinstance(value, mi.TensorXf):
+        return mi.TensorXf(_opaque(value.array), value.shape)
+    if dr.depth_v(value) > 1:  # a static array of JIT arrays: Color3f, Point3f, Matrix4f rows
+        return type(value)(*[_opaque(value[i]) for i in range(len(value))])
+    return type(value)(np.array(value).ravel().tolist())
 
 
 def _copy(params, prefix: str, loaded) -> None:

@@ -367,9 +367,4 @@ def select_variant(
         _llvm_in_use = llvm_path
     if threads is not None:
         dr.set_thread_count(threads)
-    if variant != "scalar_rgb":
-        # Dr.Jit chooses between packet and single gathers by properties of each buffer at trace
-        # time, so scenes of one template compiled different kernels; single gathers keep one
-        # (render time was the same within noise, BENCHMARKS.md).
-        dr.set_flag(dr.JitFlag.PacketOps, False)
     return variant
