@@ -309,6 +309,22 @@ def test_smoke_real_fraction_subsets_whole_sequences(smoke):
     assert {name for name in full if name.split("/")[1] in kept} == half  # whole sequences only
 
 
+def test_smoke_proxy_sequences_are_the_exports_runs_of_frames(smoke):
+    out, config, _ = smoke
+    target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
+    record = read_json(target / ablate_data.PROXY_RECORD)
+    n = config.proxy_target.frames_per_sequence
+    layout = {split: [name for name, _ in gs3d.list_frames(target, split)] for split in gs3d.SPLITS}
+    assert record["frames"] == layout
+    for split, names in layout.items():
+        # Frames in index order, cut into runs of n: frame k of the split is in sequence k // n.
+        indices = [int(name.split("/")[2]) for name in names]
+        assert indices == sorted(i for i in range(config.proxy_target.n)
+                                 if index_split(i, config.proxy_target.test_fraction) == split)
+        assert [gs3d.sequence_of(name) for name in names] == [
+            f"proxy-target-{split}{k // n:03d}" for k in range(len(names))]
+
+
 def read_json(path: Path):
     import json
 

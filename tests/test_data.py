@@ -253,3 +253,47 @@ def test_frame_cache_returns_the_same_frame_and_notices_changes(gs3d_root, tmp_p
     np.savetxt(depth_file, depth * 2, fmt="%.9g")
     torch.testing.assert_close(cached[0]["glass_depth"], plain[0]["glass_depth"])
     torch.testing.assert_close(cached[0]["glass_depth"], first["glass_depth"] * 2)
+
+
+# ----------------------------------------------------------------------------- validate: false
+
+
+def test_unchecked_reads_equal_checked_ones_and_skip_only_the_checks(tmp_path):
+    run = _native_run(tmp_path / "run", 4)
+    transform = evaluation_transform(40, 32)
+    checked, unchecked = NativeDataset(run, transform=transform), NativeDataset(run, transform=transform, validate=False)
+    for position in (0, 2):
+        a, b = checked[position], unchecked[position]
+        for key in SCHEMA:
+            assert torch.equal(a[key], b[key]), key
+    # A consistency problem only the checks see: named when checking, read as it is without.
+    _damage(run, "zero_normal")
+    with pytest.raises(DataError, match="zero normal"):
+        checked[1]
+    assert unchecked[1]["name"] == "native/000001"
+    # A file that cannot be parsed is still an error, and skip_bad still skips it.
+    _damage(run, "truncated_png")
+    with pytest.raises(DataError, match=r"000001/rgb\.png: unreadable"):
+        unchecked[1]
+    skipping = NativeDataset(run, transform=transform, validate=False, skip_bad=True)
+    assert skipping[1]["name"] == "native/000002" and skipping[1]["skipped"] == 1
+
+
+def test_unchecked_gs3d_frames_and_their_cache_entries(gs3d_root, tmp_path):
+    names = [name for name, _ in gs3d.list_frames(gs3d_root, "train")][:2]
+    copy = tmp_path / "copy"
+    for name in names:
+        (copy / name).mkdir(parents=True)
+        for path in (gs3d_root / name).iterdir():
+            (copy / name / path.name).write_bytes(path.read_bytes())
+    good = GS3DDataset(copy, names=names[1:])[0]
+    assert all(torch.equal(good[key], GS3DDataset(copy, names=names[1:], validate=False)[0][key]) for key in SCHEMA)
+    plane_file = gs3d.frame_files(copy / names[0])["plane"]
+    content = json.loads(plane_file.read_text())
+    del content[max(content, key=int)]
+    plane_file.write_text(json.dumps(content))
+    unchecked = GS3DDataset(copy, names=names, validate=False, cache_dir=tmp_path / "cache")
+    assert unchecked[0]["name"] == names[0]
+    # The entry parsed without checks does not stand in for a checked read of the same frame.
+    with pytest.raises(DataError, match="have no plane"):
+        GS3DDataset(copy, names=names, cache_dir=tmp_path / "cache")[0]

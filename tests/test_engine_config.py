@@ -107,3 +107,19 @@ def test_missing_data_folder_says_how_to_make_it(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "does not exist" in err and "synthglass render --n 8" in err
+
+
+def test_source_validate_defaults_to_true_and_unknown_keys_stay_errors():
+    config = load_config(TRAIN / "smoke.yaml")
+    assert config.data.sources[0].validate is True and config.data.mix_per_batch is False
+    config = load_config(TRAIN / "smoke.yaml", [
+        "data.sources=[{kind: gs3d, root: data/x, validate: false}, {kind: native, root: renders/y}]",
+        "data.mix_per_batch=true"])
+    assert [s.validate for s in config.data.sources] == [False, True] and config.data.mix_per_batch is True
+    assert config_from_dict(yaml.safe_load(dump_config(config)), "dumped") == config
+    for override, words in (("data.sources.0.validat=false", ["data.sources.0.validat", "unknown"]),
+                            ("data.sources.0.validate=sometimes", ["data.sources.0.validate"]),
+                            ("data.mix_per_batch=7", ["data.mix_per_batch"])):
+        with pytest.raises(UserError) as error:
+            load_config(TRAIN / "smoke.yaml", [override])
+        assert "\n" not in str(error.value) and all(word in str(error.value) for word in words), str(error.value)

@@ -1,13 +1,19 @@
-"""The run's data: splits and subsets (real_fraction, max_samples), batch sharding, CSV logs."""
+"""The run's data: splits and subsets (real_fraction, max_samples), batch sharding, the exact
+per-batch mix (every batch of every process), CSV logs."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from torch.utils.data import DataLoader
+
+from synthglass.data.mixture import MixtureDataset
 from synthglass.engine.config import DataSection, SourceSection
-from synthglass.engine.data import EpochBatches, ShardBatches, source_split
+from synthglass.engine.data import (EpochBatches, ShardBatches, build_splits, collate, epoch_batches, source_split,
+                                    training_mixture)
 from synthglass.engine.logging import CsvLog, read_csv
+from synthglass.errors import UserError
 from synthglass.formats import examples, gs3d, native
 from synthglass.formats.splits import index_split
 
@@ -95,6 +101,90 @@ def test_shard_batches_cover_everything_once():
     shards = [ShardBatches(7, 2, rank, 2) for rank in range(2)]
     seen = sorted(p for shard in shards for items in shard for p in items)
     assert seen == list(range(7))
+
+
+class Tagged:
+    """A dataset of (source, item) pairs."""
+
+    def __init__(self, tag: str, size: int) -> None:
+        self.tag, self.size = tag, size
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __getitem__(self, index: int) -> tuple[str, int]:
+        return self.tag, index
+
+
+def per_process_batches(mixture, batch, world, start=0):
+    return [[[mixture[p] for p in items] for items in EpochBatches(len(mixture), batch, rank, world, start=start,
+                                                                   blocks=True)]
+            for rank in range(world)]
+
+
+@pytest.mark.parametrize("weights, sizes, batch, world, length, expected", [
+    ({"real": 0.3, "synthetic": 0.7}, {"real": 5, "synthetic": 13}, 4, 2, 42, {"real": 1, "synthetic": 3}),
+    ({"real": 1.0, "synthetic": 3.0}, {"real": 3, "synthetic": 30}, 8, 3, 50, {"real": 2, "synthetic": 6}),
+    ({"a": 0.2, "b": 0.3, "c": 0.5}, {"a": 2, "b": 3, "c": 4}, 10, 1, 37, {"a": 2, "b": 3, "c": 5}),
+])
+def test_mix_per_batch_every_batch_of_every_process_holds_the_exact_counts(weights, sizes, batch, world, length,
+                                                                           expected):
+    sources = {name: Tagged(name, size) for name, size in sizes.items()}
+    mixture = MixtureDataset(sources, weights, length=length, seed=3, batch_size=batch)
+    shards = per_process_batches(mixture, batch, world)
+    assert {len(shard) for shard in shards} == {length // world // batch}
+    for shard in shards:
+        for drawn in shard:
+            assert {name: sum(tag == name for tag, _ in drawn) for name in sizes} == expected
+    positions = [p for rank in range(world) for items in EpochBatches(length, batch, rank, world, blocks=True)
+                 for p in items]
+    assert len(positions) == len(set(positions)) and all(0 <= p < length for p in positions)
+    # Within a source, draws go without replacement until it runs out.
+    for name, size in sizes.items():
+        items = [item for position in range(length) for tag, item in [mixture[position]] if tag == name]
+        assert sorted(items[:size]) == list(range(size))
+    # Deterministic from the seed; another epoch or seed, another order; resume skips whole batches.
+    again = MixtureDataset(sources, weights, length=length, seed=3, batch_size=batch)
+    assert per_process_batches(again, batch, world) == shards
+    assert per_process_batches(again, batch, world, start=2)[0] == shards[0][2:]
+    again.set_epoch(1)
+    assert per_process_batches(again, batch, world) != shards
+    other_seed = MixtureDataset(sources, weights, length=length, seed=4, batch_size=batch)
+    assert per_process_batches(other_seed, batch, world) != shards
+
+
+def test_mix_per_batch_ties_alternate_and_the_default_order_is_unchanged():
+    sources = {"a": Tagged("a", 7), "b": Tagged("b", 7)}
+    mixture = MixtureDataset(sources, {"a": 1.0, "b": 1.0}, length=30, seed=0, batch_size=3)
+    counts = [sum(tag == "a" for tag, _ in batch) for batch in per_process_batches(mixture, 3, 1)[0]]
+    assert counts == [2, 1] * 5  # 1.5 of 3: the extra sample alternates, 15 of each over the epoch
+    # Without batch_size the schedule is the per-epoch one of before: labels shuffled by [seed, epoch].
+    default = MixtureDataset(sources, {"a": 2.0, "b": 1.0}, length=30, seed=5)
+    default.set_epoch(2)
+    labels = np.repeat([0, 1], [20, 10])
+    np.random.default_rng([5, 2]).shuffle(labels)
+    assert [default[p][0] for p in range(30)] == ["ab"[label] for label in labels]
+
+
+def test_mix_per_batch_through_the_run_loader(real_root, tmp_path):
+    for index in range(9):
+        folder = native.sample_folder(tmp_path, index)
+        folder.mkdir()
+        native.write_sample(folder, **examples.example_sample(np.random.default_rng(index), width=28, height=28,
+                                                              n_panes=1, index=index))
+    sources = [SourceSection(kind="native", root=str(tmp_path), name="synthetic", weight=0.25),
+               SourceSection(kind="gs3d", root=str(real_root), name="real", weight=0.75)]
+    data = DataSection(sources=sources, width=28, height=28, batch_size=4, samples_per_epoch=24,
+                       mix_per_batch=True, hflip=0, vflip=0, photometric=False, num_workers=0)
+    mixture = training_mixture(data, build_splits(data, "test"), seed=0, origin="test")
+    for rank in range(2):
+        batches = epoch_batches(mixture, data, rank, 2)  # what each of 2 DDP processes trains on
+        loader = DataLoader(mixture, batch_sampler=batches, collate_fn=collate, num_workers=1)
+        drawn = [batch["source"] for batch in loader]
+        assert len(drawn) == 3 and all(sorted(sources) == ["real"] * 3 + ["synthetic"] for sources in drawn)
+    starved = DataSection(sources=sources, width=28, height=28, batch_size=1, mix_per_batch=True)
+    with pytest.raises(UserError, match=r"test: data.mix_per_batch: source\(s\) 'synthetic' get 0 of"):
+        training_mixture(starved, build_splits(starved, "test"), seed=0, origin="test")
 
 
 def test_csv_log_truncates_and_widens(tmp_path):

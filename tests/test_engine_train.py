@@ -19,7 +19,8 @@ from synthglass.cli import main
 from synthglass.engine import checkpoint as checkpoints
 from synthglass.engine.config import load_config
 from synthglass.engine.logging import read_csv
-from synthglass.engine.train import TrainingError, train
+from synthglass.engine import distributed
+from synthglass.engine.train import Trainer, TrainingError, train
 from synthglass.errors import UserError
 from synthglass.formats import examples, exr, gs3d, png
 
@@ -255,6 +256,53 @@ def test_resume_repeats_the_uninterrupted_losses(rendered, tmp_path):
     state_broken = torch.load(broken / "last.pt", weights_only=True)
     assert all(torch.equal(state_whole["model"][k], state_broken["model"][k]) for k in state_whole["model"])
     assert state_broken["progress"]["finished"] is True
+
+
+def test_resume_with_an_exact_per_batch_mix_repeats_the_losses(rendered, real_root, tmp_path):
+    # Renders and real frames 1:1, one of each per batch of 2; 3 steps per epoch, 6 in all.
+    settings = ("train.max_steps=null", "train.epochs=2", "data.samples_per_epoch=6", "train.checkpoint_every=2",
+                "data.mix_per_batch=true",
+                f"data.sources=[{{kind: native, root: {rendered}, name: smoke}}, {{kind: gs3d, root: {real_root}, "
+                "name: real}]")
+    whole = tmp_path / "whole"
+    train(smoke_config(rendered, *settings), whole, device="cpu", origin="test")
+
+    def kill_at_step_5(step: int) -> None:
+        if step == 5:
+            raise Interrupt
+
+    broken = tmp_path / "broken"
+    with pytest.raises(Interrupt):
+        train(smoke_config(rendered, *settings), broken, device="cpu", origin="test", on_step=kill_at_step_5)
+    assert torch.load(broken / "last.pt", weights_only=True)["progress"]["step"] == 4
+    train(smoke_config(rendered, *settings), broken, resume=True, device="cpu", origin="test")
+    assert losses_of(broken) == losses_of(whole) and len(losses_of(whole)) == 6
+    # The trainer's own batches hold one render and one real frame each.
+    context = distributed.setup("cpu")
+    try:
+        trainer = Trainer(smoke_config(rendered, *settings), tmp_path / "look", context, None, False, "test")
+        for epoch in range(2):
+            for items in trainer.epoch_batches(epoch):
+                assert sorted(trainer.mixture[p]["source"] for p in items) == ["real", "smoke"]
+    finally:
+        distributed.cleanup(context)
+    # The per-batch mix decides the data order: a run does not resume under the other setting.
+    with pytest.raises(UserError, match="data.mix_per_batch"):
+        train(smoke_config(rendered, *settings, "data.mix_per_batch=false"), broken, resume=True, device="cpu",
+              origin="test")
+
+
+def test_a_run_saved_before_new_fields_resumes_and_may_stop_validating(pretrained, rendered, tmp_path):
+    run = tmp_path / "old"
+    shutil.copytree(pretrained, run)
+    payload = torch.load(run / "last.pt", weights_only=True)
+    del payload["train_config"]["data"]["mix_per_batch"]
+    for source in payload["train_config"]["data"]["sources"]:
+        del source["validate"]
+    checkpoints.save(run / "last.pt", {key: value for key, value in payload.items() if key != "format"})
+    for extra in ((), ("data.sources.0.validate=false",)):
+        train(smoke_config(rendered, "model.overrides.channels=16", *extra), run, resume=True, device="cpu",
+              origin="test")
 
 
 def test_resume_refuses_a_changed_config_and_a_missing_run(rendered, pretrained, tmp_path):

@@ -1,5 +1,5 @@
 """The GS3D layout: a hand-made fixture read as the reference loader reads it, native -> GS3D ->
-reader equality, the export command, and named errors for bad frames."""
+reader equality, the export command, sequences of N frames, and named errors for bad frames."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ from PIL import Image
 
 from synthglass import cli
 from synthglass.data.schema import sample_from_gs3d, sample_from_native
-from synthglass.errors import DataError
+from synthglass.data.splits import gs3d_split
+from synthglass.errors import DataError, UserError
 from synthglass.formats import gs3d, native
 from synthglass.formats.examples import example_sample
 from synthglass.formats.export_gs3d import RECORD_FILE, export_run
@@ -261,3 +262,92 @@ def test_export_skips_bad_samples_when_asked(tmp_path, capsys):
 def _mkdir(folder: Path) -> Path:
     folder.mkdir()
     return folder
+
+
+# ----------------------------------------------------------------------------- sequences of N frames
+
+
+def _mixed_run(run: Path, families: dict[int, str]) -> Path:
+    run.mkdir(parents=True, exist_ok=True)
+    for index, family in families.items():
+        native.write_sample(_mkdir(run / f"{index:06d}"),
+                            **example_sample(np.random.default_rng(index), index=index, scene=family))
+    return run
+
+
+def _layout(root: Path) -> dict[str, str]:
+    """Frame -> "split/sequence" of every frame of an export."""
+    return {frame.name: f"{split}/{frame.parent.name}" for split in gs3d.SPLITS
+            for _, frame in gs3d.list_frames(root, split)}
+
+
+FAMILIES = {index: ("office" if index < 9 else "corridor") for index in range(12)}
+
+
+def test_frames_per_sequence_cuts_each_split_and_family_into_runs_of_n(tmp_path):
+    run = _mixed_run(tmp_path / "run", FAMILIES)
+    export_run(run, tmp_path / "gs3d", test_fraction=0.3, frames_per_sequence=2)
+    expected, counters = {}, {}
+    for index in range(12):
+        split, family = _expected_split(index, 0.3), FAMILIES[index]
+        position = counters.get((split, family), 0)
+        counters[(split, family)] = position + 1
+        expected[f"{index:06d}"] = f"{split}/{family}-{split}{position // 2:03d}"
+    layout = _layout(tmp_path / "gs3d")
+    assert layout == expected
+    sequences = set(layout.values())
+    assert len(sequences) > 4 and all(list(layout.values()).count(s) <= 2 for s in sequences)
+    # Frames of each sequence are consecutive native samples of its split and family.
+    for sequence in sequences:
+        members = sorted(int(name) for name, where in layout.items() if where == sequence)
+        split, family = sequence.split("/")[0], FAMILIES[members[0]]
+        between = [i for i in range(members[0], members[-1] + 1)
+                   if _expected_split(i, 0.3) == split and FAMILIES[i] == family]
+        assert between == members
+    # Validation carved from whole training sequences: none of its sequences is trained on.
+    record = gs3d_split(tmp_path / "gs3d", val_fraction=0.3)
+    val_sequences = {gs3d.sequence_of(name) for name in record["val"]}
+    assert val_sequences and not val_sequences & {gs3d.sequence_of(name) for name in record["train"]}
+    assert record["test"] == sorted(f"{where}/{name}" for name, where in layout.items()
+                                    if where.startswith("test/"))
+    assert json.loads((tmp_path / "gs3d" / RECORD_FILE).read_text())["frames_per_sequence"] == 2
+
+
+def test_frames_per_sequence_export_follows_a_run_that_fills_a_gap(tmp_path):
+    partial = {index: family for index, family in FAMILIES.items() if index not in (1, 2)}
+    run = _mixed_run(tmp_path / "run", partial)
+    out = tmp_path / "gs3d"
+    export_run(run, out, test_fraction=0.3, frames_per_sequence=3)
+    before = _layout(out)
+    _mixed_run(run, {1: FAMILIES[1], 2: FAMILIES[2]})  # samples finished late (another shard)
+    summary = export_run(run, out, test_fraction=0.3, frames_per_sequence=3)
+    assert sorted(summary.written["train"] + summary.written["test"]) == [1, 2]
+    export_run(run, tmp_path / "fresh", test_fraction=0.3, frames_per_sequence=3)
+    assert _layout(out) == _layout(tmp_path / "fresh") != before
+    assert sum(len(gs3d.list_frames(out, split)) for split in gs3d.SPLITS) == 12  # moved, not copied
+    assert all(any(sequence.iterdir()) for split in gs3d.SPLITS for sequence in (out / split).iterdir())
+    moved = next(name for name in before if before[name] != _layout(out)[name])
+    frame = out / _layout(out)[moved] / moved
+    np.testing.assert_array_equal(gs3d.read_frame(frame).image, native.read_sample(run / moved).rgb)
+
+
+def test_frames_per_sequence_bad_values_exit_2_with_one_line(tmp_path, capsys):
+    run = _native_run(tmp_path / "run", count=3)
+    out = tmp_path / "gs3d"
+    for value in ("0", "-2", "2.5", "many"):
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main(["export", str(run), "--to", "gs3d", "--out", str(out), "--frames-per-sequence", value])
+        assert exit_info.value.code == 2
+        error = capsys.readouterr().err
+        assert error.count("\n") == 1 and "--frames-per-sequence: must be a whole number >= 1" in error
+    assert not out.exists()
+    with pytest.raises(UserError, match="whole number >= 1"):
+        export_run(run, out, frames_per_sequence=0)
+    # The default keeps one sequence per family; another length into the same export is refused.
+    assert cli.main(["export", str(run), "--to", "gs3d", "--out", str(out), "--no-progress"]) == 0
+    assert set(_layout(out).values()) <= {"train/example", "test/example"}
+    for argv in (["--to", "gs3d", "--out", str(out), "--frames-per-sequence", "2"],
+                 ["--to", "webdataset", "--out", str(tmp_path / "wds"), "--frames-per-sequence", "2"]):
+        assert cli.main(["export", str(run), *argv, "--no-progress"]) == 2
+        error = capsys.readouterr().err
+        assert error.startswith("synthglass export: error: ") and error.count("\n") == 1

@@ -28,10 +28,12 @@ def _stamp(folder: Path) -> str:
 
 
 class FrameCache:
-    """read(name, folder) -> GS3DFrame, parsed once and then read from `cache_dir`."""
+    """read(name, folder) -> GS3DFrame, parsed once and then read from `cache_dir`.
+    check: passed to `gs3d.read_frame` when a frame is parsed."""
 
-    def __init__(self, cache_dir: Path | str) -> None:
+    def __init__(self, cache_dir: Path | str, check: bool = True) -> None:
         self.cache_dir = Path(cache_dir)
+        self.check = check
 
     def _entry(self, name: str) -> Path:
         return self.cache_dir / (name.replace("/", "__") + ".npz")
@@ -39,9 +41,10 @@ class FrameCache:
     def read(self, name: str, folder: Path) -> gs3d.GS3DFrame:
         entry = self._entry(name)
         try:
-            stamp = _stamp(folder)
+            # An entry parsed without checks never stands in for a checked read.
+            stamp = _stamp(folder) + ("" if self.check else "|unchecked")
         except OSError:
-            return gs3d.read_frame(folder, name=name)  # a missing file: let the reader name it
+            return gs3d.read_frame(folder, name=name, check=self.check)  # a missing file: the reader names it
         if entry.is_file():
             try:
                 with np.load(entry, allow_pickle=False) as stored:
@@ -49,7 +52,7 @@ class FrameCache:
                         return self._frame(name, folder, stored)
             except (OSError, ValueError, KeyError):
                 pass  # a damaged entry is rebuilt below
-        frame = gs3d.read_frame(folder, name=name)
+        frame = gs3d.read_frame(folder, name=name, check=self.check)
         self._write(entry, stamp, frame)
         return frame
 

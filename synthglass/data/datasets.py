@@ -4,6 +4,9 @@ Randomness: sample i of epoch e is transformed with np.random.default_rng([seed,
 run is reproducible whatever the worker count; call `set_epoch(e)` before each epoch (before
 the DataLoader's iterator is created, as for DistributedSampler).
 
+Checks: every sample is checked as it is read (`native.read_sample`, `gs3d.read_frame`);
+`validate=False` reads a dataset already validated (`synthglass validate`) without them.
+
 Bad samples: a DataError names the file and the problem. With `skip_bad`, the dataset logs it,
 remembers the sample as bad (per process) and returns the next readable sample in its place,
 with `skipped` = 1 (0 otherwise): summing `batch["skipped"]` over an epoch counts every bad
@@ -75,8 +78,9 @@ class NativeDataset(_SampleDataset):
     """Samples of a native run (synthglass/1), by index (default: every complete sample)."""
 
     def __init__(self, run_dir: Path | str, indices: list[int] | None = None, transform=None, seed: int = 0,
-                 skip_bad: bool = False, source: str = "native") -> None:
+                 skip_bad: bool = False, source: str = "native", validate: bool = True) -> None:
         super().__init__(transform, seed, skip_bad)
+        self.validate = validate
         self.run_dir = Path(run_dir)
         self.indices = list(native.list_samples(self.run_dir) if indices is None else indices)
         self.source = source
@@ -85,7 +89,7 @@ class NativeDataset(_SampleDataset):
         return len(self.indices)
 
     def load(self, position: int) -> dict:
-        sample = native.read_sample(native.sample_folder(self.run_dir, self.indices[position]))
+        sample = native.read_sample(native.sample_folder(self.run_dir, self.indices[position]), check=self.validate)
         return sample_from_native(sample, self.source)
 
 
@@ -97,10 +101,11 @@ class GS3DDataset(_SampleDataset):
 
     def __init__(self, root: Path | str, split: str = "train", names: list[str] | None = None,
                  val_fraction: float = 0.1, transform=None, seed: int = 0, skip_bad: bool = False,
-                 source: str = "gs3d", cache_dir: Path | str | None = None) -> None:
+                 source: str = "gs3d", cache_dir: Path | str | None = None, validate: bool = True) -> None:
         super().__init__(transform, seed, skip_bad)
         self.root = Path(root)
-        self.cache = FrameCache(cache_dir) if cache_dir is not None else None
+        self.validate = validate
+        self.cache = FrameCache(cache_dir, check=validate) if cache_dir is not None else None
         if names is None:
             if split not in ("train", "val", "test"):
                 raise ValueError(f"split must be train, val or test, got {split!r}")
@@ -119,4 +124,4 @@ class GS3DDataset(_SampleDataset):
         name = self.names[position]
         if self.cache is not None:
             return sample_from_gs3d(self.cache.read(name, self.root / name), self.source)
-        return sample_from_gs3d(gs3d.read_frame(self.root / name, name=name), self.source)
+        return sample_from_gs3d(gs3d.read_frame(self.root / name, name=name, check=self.validate), self.source)

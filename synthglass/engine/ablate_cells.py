@@ -202,7 +202,11 @@ class Planner:
             for key in path[:-1]:
                 node = node.get(key, {})
             node.pop(path[-1], None)
+        # Fields added after studies were run: left out at their defaults, so earlier ids hold.
+        if not plain["data"].get("mix_per_batch", False):
+            plain["data"].pop("mix_per_batch", None)
         for source in plain["data"]["sources"]:
+            source.pop("validate", None)  # checks on reading change how a run runs, not its result
             if source["root"] == TARGET_PLACEHOLDER:
                 source["root"] = {"target": self.target_identity}
             else:

@@ -9,7 +9,8 @@
   run folder identical to `synthglass render --n n`), the training set of every cell that needs
   that many synthetic training images;
 - `cache/proxy_target-<hash>/`: the proxy target's render, and its GS3D root `gs3d/` (unless
-  `real.root` names where it goes), with consecutive frames grouped into sequences.
+  `real.root` names where it goes), exported with `frames_per_sequence` consecutive frames per
+  sequence (`export_gs3d.export_run`).
 """
 
 from __future__ import annotations
@@ -226,7 +227,8 @@ def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = 
 
 
 def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity: dict) -> None:
-    """Render the proxy family, export it to GS3D, group frames into sequences, write the record."""
+    """Render the proxy family, export it to GS3D with consecutive frames grouped into sequences
+    (as the real dataset's recordings are), write the record."""
     from synthglass.formats.export_gs3d import export_run
 
     proxy = config.proxy_target
@@ -234,29 +236,16 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
     family_file = write_family(cache / "families", "proxy_target", identity["family"])
     render = folder / "render"
     render_run(family_file, render, proxy.n, proxy.seed, proxy.render)
-    staging = folder / ".export"
-    shutil.rmtree(staging, ignore_errors=True)
-    summary = export_run(render, staging, test_fraction=proxy.test_fraction)
     assembling = root.with_name(f".{root.name}.{os.getpid()}.tmp")
     shutil.rmtree(assembling, ignore_errors=True)
-    frames = {}
-    for split in gs3d.SPLITS:
-        (assembling / split).mkdir(parents=True)
-        names = []
-        ordered = sorted(gs3d.list_frames(staging, split), key=lambda item: int(item[1].name))
-        for position, (_, frame) in enumerate(ordered):
-            # Consecutive frames of a split form a sequence, as the real dataset's recordings do.
-            sequence = f"{frame.parent.name}-{split}{position // proxy.frames_per_sequence:03d}"
-            (assembling / split / sequence).mkdir(exist_ok=True)
-            os.rename(frame, assembling / split / sequence / frame.name)
-            names.append(f"{split}/{sequence}/{frame.name}")
-        frames[split] = names
+    summary = export_run(render, assembling, test_fraction=proxy.test_fraction,
+                         frames_per_sequence=proxy.frames_per_sequence)
+    frames = {split: [name for name, _ in gs3d.list_frames(assembling, split)] for split in gs3d.SPLITS}
     record = {"format": PROXY_FORMAT, "label": PROXY_LABEL, "identity_sha": short_hash(identity),
               "identity": identity, "render": str(render), "frames": frames,
               "exported": {split: len(indices) for split, indices in summary.written.items()}}
     text = json.dumps(record, indent=1, sort_keys=True) + "\n"
     (assembling / PROXY_RECORD).write_text(text, encoding="utf-8")
-    shutil.rmtree(staging, ignore_errors=True)
     root.parent.mkdir(parents=True, exist_ok=True)
     if root.exists():
         root.rmdir()  # empty (checked by the caller)

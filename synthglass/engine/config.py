@@ -67,6 +67,11 @@ class SourceSection:
     """After resizing, recompute glass depth from the (nearest-resized) plane labels and the
     scaled K instead of resizing the stored depth by nearest neighbour. None: True for native
     renders (their depth is plane-derived), False for GS3D (as the real data's reference loader)."""
+    validate: bool = True
+    """Check every sample as it is read (files present, sizes agree, finite K and planes, a plane
+    for every glass id). false: for a large set already checked with `synthglass validate`; its
+    samples are read without these checks (a file that cannot be parsed is still an error, and
+    `data.skip_bad` still skips it), so an inconsistent sample is trained on as it is."""
 
     def __post_init__(self):
         if self.weight < 0:
@@ -118,6 +123,14 @@ class DataSection:
     samples_per_epoch: int | None = None
     """Samples drawn from the mixture per epoch (default: the summed size of the training
     splits). With several sources, each sample's source is drawn by weight."""
+    mix_per_batch: bool = False
+    """false: the weights hold exactly per epoch and per batch on average (each position's source
+    drawn from a shuffled epoch schedule). true: every batch of every process holds exactly
+    round(weight share x batch_size) samples of each source (largest remainders when the
+    rounded counts do not sum to batch_size; exact ties rotate between the tied sources from
+    batch to batch), so each source's epoch share is its per-batch count / batch_size. A source
+    that would get 0 samples per batch is an error. Deterministic from train.seed and resumed
+    exactly; it changes the data order, so a run keeps the value it started with."""
     hflip: float = 0.5
     """Probability of a horizontal flip (labels, plane angles and K flip with the image)."""
     vflip: float = 0.5

@@ -9,8 +9,11 @@ eval command calls.
 Order: the training mixture (`MixtureDataset`) fixes each epoch's schedule from (seed, epoch),
 and sample i of epoch e is augmented with the generator [seed, e, i]; process r of R takes the
 schedule positions r, r + R, ... (truncated so every process has the same number of batches),
-and a resumed epoch skips its first batches. So the data a step sees depends only on the
-config, the epoch and the step: not on worker counts, and not on whether the run was resumed.
+and a resumed epoch skips its first batches. With `data.mix_per_batch` the schedule is made of
+blocks of batch_size positions, each with exact per-source counts, and process r takes whole
+blocks r, r + R, ... as its batches (so every batch of every process holds the exact mix).
+So the data a step sees depends only on the config, the epoch and the step: not on worker
+counts, and not on whether the run was resumed.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from synthglass.data import splits as data_splits
 from synthglass.data.datasets import GS3DDataset, NativeDataset
-from synthglass.data.mixture import MixtureDataset
+from synthglass.data.mixture import MixtureDataset, block_counts
 from synthglass.data.transforms import Compose, Normalize, PhotometricJitter, RandomFlip, Resize
 from synthglass.engine.config import DataSection, SourceSection
 from synthglass.errors import DataError, UserError
@@ -101,10 +104,10 @@ def source_split(source: SourceSection, data: DataSection) -> SourceSplit:
 def _dataset(source: SourceSection, members: list, transform, seed: int, data: DataSection) -> Dataset:
     if source.kind == "native":
         return NativeDataset(source.root, indices=members, transform=transform, seed=seed,
-                             skip_bad=data.skip_bad, source=source.label)
+                             skip_bad=data.skip_bad, source=source.label, validate=source.validate)
     cache = None if data.cache_dir is None else Path(data.cache_dir) / source.label
     return GS3DDataset(source.root, names=members, transform=transform, seed=seed, skip_bad=data.skip_bad,
-                       source=source.label, cache_dir=cache)
+                       source=source.label, cache_dir=cache, validate=source.validate)
 
 
 def training_transform(data: DataSection, source: SourceSection) -> Compose:
@@ -143,11 +146,23 @@ def save_split_records(path: Path, splits: list[SourceSplit]) -> None:
     jsonio.write_json(path, {"format": "synthglass-run-splits/1", "sources": [s.record() for s in splits]})
 
 
-def training_mixture(data: DataSection, splits: list[SourceSplit], seed: int) -> MixtureDataset:
+def training_mixture(data: DataSection, splits: list[SourceSplit], seed: int, origin: str = "config") -> MixtureDataset:
     sources = {s.source.label: _dataset(s.source, s.train, training_transform(data, s.source), seed, data)
                for s in splits if s.train}
     weights = {s.source.label: s.source.weight for s in splits if s.train}
-    return MixtureDataset(sources, weights, length=data.samples_per_epoch, seed=seed)
+    if data.mix_per_batch:
+        # Tied remainders rotate with the block, so len(weights) blocks show every source it gets.
+        seen = {name: 0 for name in weights}
+        for block in range(len(weights)):
+            for name, count in block_counts(data.batch_size, weights, block).items():
+                seen[name] += count
+        starved = sorted(name for name, count in seen.items() if count == 0 and weights[name] > 0)
+        if starved:
+            raise UserError(f"{origin}: data.mix_per_batch: source(s) {', '.join(map(repr, starved))} get 0 of "
+                            f"data.batch_size = {data.batch_size} samples in every batch (weights {weights}): "
+                            "raise the batch size or the weight")
+    return MixtureDataset(sources, weights, length=data.samples_per_epoch, seed=seed,
+                          batch_size=data.batch_size if data.mix_per_batch else None)
 
 
 def validation_datasets(data: DataSection, splits: list[SourceSplit]) -> dict[str, Dataset]:
@@ -159,11 +174,19 @@ def validation_datasets(data: DataSection, splits: list[SourceSplit]) -> dict[st
 
 class EpochBatches(Sampler):
     """Batches of schedule positions for one process: r, r + R, ... truncated to whole batches
-    (equal on every process), starting at batch `start` (resume inside an epoch)."""
+    (equal on every process), starting at batch `start` (resume inside an epoch).
 
-    def __init__(self, length: int, batch_size: int, rank: int, world_size: int, start: int = 0):
+    blocks=True: batch i of process r is block i x R + r of the schedule, positions
+    [b x batch_size, (b + 1) x batch_size) (the exact per-batch mix of `MixtureDataset`)."""
+
+    def __init__(self, length: int, batch_size: int, rank: int, world_size: int, start: int = 0,
+                 blocks: bool = False):
         per_process = length // world_size
         self.batches = per_process // batch_size
+        if blocks:
+            starts = [(i * world_size + rank) * batch_size for i in range(start, self.batches)]
+            self.items = [list(range(first, first + batch_size)) for first in starts]
+            return
         positions = list(range(rank, self.batches * batch_size * world_size, world_size))
         self.items = [positions[i * batch_size:(i + 1) * batch_size] for i in range(start, self.batches)]
 
@@ -172,6 +195,13 @@ class EpochBatches(Sampler):
 
     def __len__(self) -> int:
         return len(self.items)
+
+
+def epoch_batches(mixture: MixtureDataset, data: DataSection, rank: int, world_size: int,
+                  start: int = 0) -> EpochBatches:
+    """Process `rank`'s training batches of the mixture's current epoch: strided positions, or
+    whole blocks with `data.mix_per_batch` (the mixture then holds the exact mix per block)."""
+    return EpochBatches(len(mixture), data.batch_size, rank, world_size, start=start, blocks=data.mix_per_batch)
 
 
 class ShardBatches(Sampler):

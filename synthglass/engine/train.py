@@ -14,6 +14,7 @@ an uninterrupted one. A NaN or Inf loss or gradient norm skips its step on every
 
 from __future__ import annotations
 
+import fnmatch
 import math
 import time
 import warnings
@@ -26,17 +27,18 @@ from torch.nn.parallel import DistributedDataParallel
 from synthglass.engine import checkpoint as checkpoints
 from synthglass.engine import data as engine_data
 from synthglass.engine import distributed, evaluate
-from synthglass.engine.config import TrainConfig, config_to_dict, dump_config
+from synthglass.engine.config import TrainConfig, config_from_dict, config_to_dict, dump_config
 from synthglass.engine.logging import CsvLog, TensorBoardLog, progress_bar
 from synthglass.errors import UserError
 from synthglass.losses import monoglass3d_loss
 from synthglass.model import network
 from synthglass.model.backbone import init_backbone_weights
 
-# Config fields a resumed run may change (how long and how it runs, not what it computes).
+# Config fields a resumed run may change (how long and how it runs, not what it computes);
+# `*` stands for a source's position in data.sources.
 RESUMABLE_CHANGES = ("description", "train.epochs", "train.max_steps", "train.threads", "train.progress",
                      "train.checkpoint_every", "train.log_every", "data.num_workers", "data.cache_dir",
-                     "model.backbone_weights")
+                     "model.backbone_weights", "data.sources.*.validate")
 # Loss terms written to train.csv (every term, per stage, goes to TensorBoard).
 CSV_TERMS = ("total", "seg", "seg_bce", "seg_iou", "centerness", "plane", "plane_param", "plane_dist", "plane_depth")
 
@@ -51,6 +53,10 @@ def _flatten(mapping: dict, prefix: str = "") -> dict:
         name = f"{prefix}{key}"
         if isinstance(value, dict) and value and key not in ("overrides",):
             flat.update(_flatten(value, name + "."))
+        elif key == "sources" and isinstance(value, list) and all(isinstance(item, dict) for item in value):
+            flat[f"{name}.count"] = len(value)
+            for position, item in enumerate(value):
+                flat.update(_flatten(item, f"{name}.{position}."))
         else:
             flat[name] = value
     return flat
@@ -60,6 +66,15 @@ def config_changes(saved: dict, current: dict) -> list[str]:
     """Dotted keys whose values differ between two plain configs."""
     a, b = _flatten(saved), _flatten(current)
     return sorted(key for key in set(a) | set(b) if a.get(key) != b.get(key))
+
+
+def _with_defaults(saved: dict) -> dict:
+    """A saved config with the fields added since at their defaults (a run made before a field
+    existed resumes as if it had the default), as far as it still parses."""
+    try:
+        return config_to_dict(config_from_dict(saved))
+    except UserError:
+        return saved
 
 
 def _unwrap(model: torch.nn.Module) -> network.MonoGlass3D:
@@ -79,7 +94,7 @@ class Trainer:
         # Everything that can fail on bad input is checked before the run folder is touched.
         payload = self._check_folder(init, resume)
         self.splits = engine_data.build_splits(config.data, origin)
-        self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed)
+        self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed, origin)
         self.val_sets = engine_data.validation_datasets(config.data, self.splits)
         self._check_validation_keys()
         torch.manual_seed(config.train.seed)  # the same initial weights on every process
@@ -132,8 +147,9 @@ class Trainer:
             raise checkpoints.CheckpointError(f"nothing to resume: {last} does not exist")
         payload = checkpoints.load(last)
         checkpoints.check_compatible(payload, last, self.config.model.variant, self.model_config, self.origin)
-        changed = [key for key in config_changes(payload["train_config"], config_to_dict(self.config))
-                   if not any(key == allowed or key.startswith(allowed + ".") for allowed in RESUMABLE_CHANGES)]
+        changed = [key for key in config_changes(_with_defaults(payload["train_config"]), config_to_dict(self.config))
+                   if not any(fnmatch.fnmatchcase(key, allowed) or fnmatch.fnmatchcase(key, allowed + ".*")
+                              for allowed in RESUMABLE_CHANGES)]
         if changed:
             raise UserError(f"--resume: {self.origin} differs from the run's saved config in {', '.join(changed)} "
                             f"(only {', '.join(RESUMABLE_CHANGES)} may change)")
@@ -294,6 +310,12 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
 
+    def epoch_batches(self, epoch: int, start: int = 0) -> engine_data.EpochBatches:
+        """This process's batches of mixture positions in `epoch` (sets the mixture's epoch)."""
+        self.mixture.set_epoch(epoch)
+        return engine_data.epoch_batches(self.mixture, self.config.data, self.context.rank, self.context.world_size,
+                                         start)
+
     def run(self) -> dict:
         try:
             return self._loop()
@@ -304,15 +326,13 @@ class Trainer:
     def _loop(self) -> dict:
         train = self.config.train
         data = self.config.data
-        world, rank = self.context.world_size, self.context.rank
+        world = self.context.world_size
         results: dict = {}
         stopped = False
         started = time.perf_counter()
         while self.progress["epoch"] < train.epochs and not stopped:
             epoch = self.progress["epoch"]
-            self.mixture.set_epoch(epoch)
-            batches = engine_data.EpochBatches(len(self.mixture), data.batch_size, rank, world,
-                                               start=self.progress["batch"])
+            batches = self.epoch_batches(epoch, start=self.progress["batch"])
             if batches.batches == 0:
                 raise TrainingError(f"{self.origin}: {len(self.mixture)} training samples per epoch are fewer than "
                                     f"batch_size {data.batch_size} x {world} processes")

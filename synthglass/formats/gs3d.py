@@ -148,31 +148,36 @@ def _size(shape: tuple[int, ...]) -> str:
     return f"{shape[1]}x{shape[0]}"
 
 
-def read_frame(folder: Path | str, name: str | None = None, with_points: bool = False) -> GS3DFrame:
+def read_frame(folder: Path | str, name: str | None = None, with_points: bool = False,
+               check: bool = True) -> GS3DFrame:
     """Read one frame folder; DataError naming the file for anything missing or inconsistent.
 
     The sparse points file must exist (the reference loader needs it); it is parsed only when
-    `with_points` (training uses none of it).
+    `with_points` (training uses none of it). check=False (a dataset already validated) skips the
+    consistency checks: every file present, mask and tables the image's size, a plane for every
+    mask id; files that cannot be parsed are still errors.
     """
     folder = Path(folder)
     files = frame_files(folder)
-    for path in files.values():
-        if not path.is_file():
-            raise DataError(f"{path}: file is missing")
+    if check:
+        for path in files.values():
+            if not path.is_file():
+                raise DataError(f"{path}: file is missing")
     image = png.read_rgb(files["image"])
     mask = png.read_gray8(files["mask"])
     shape = image.shape[:2]
-    if mask.shape != shape:
+    if check and mask.shape != shape:
         raise DataError(f"{files['mask']}: mask is {_size(mask.shape)}, image is {_size(shape)}")
     planes = read_planes(files["plane"])
     plane_ids = plane_ids_from_mask(mask)
-    missing = sorted(set(np.unique(plane_ids).tolist()) - {0} - set(planes))
-    if missing:
-        raise DataError(f"{files['mask']}: plane id(s) {missing} have no plane in {files['plane'].name}")
+    if check:
+        missing = sorted(set(np.unique(plane_ids).tolist()) - {0} - set(planes))
+        if missing:
+            raise DataError(f"{files['mask']}: plane id(s) {missing} have no plane in {files['plane'].name}")
     glass_depth = read_text_array(files["depth"])
     squared = read_text_array(files["centerness"])
     for role, array in (("depth", glass_depth), ("centerness", squared)):
-        if array.shape != shape:
+        if check and array.shape != shape:
             raise DataError(f"{files[role]}: table is {_size(array.shape)}, image is {_size(shape)}")
     centerness = np.where(squared > 0, np.sqrt(np.maximum(squared, 0.0)), squared)
     return GS3DFrame(

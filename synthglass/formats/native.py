@@ -202,9 +202,36 @@ def _read_planes(path: Path) -> list[dict]:
     return content["planes"]
 
 
-def read_sample(folder: Path | str) -> NativeSample:
-    """Read and check one sample folder; DataError naming the file for anything missing or bad."""
+def read_sample(folder: Path | str, check: bool = True) -> NativeSample:
+    """Read one sample folder; DataError naming the file for anything missing or bad.
+
+    check=False (a run already validated, e.g. by `synthglass validate`) reads the same arrays
+    without the consistency checks: the meta.json format, finite K and planes, unique pane ids,
+    image sizes against camera.json, and pane ids without a plane. A bad sample then fails with
+    whatever error it causes, or is read as it is."""
     folder = Path(folder)
+    if not check:
+        camera = dict(jsonio.read_json(folder / CAMERA_FILE))
+        for key, shape in (("K", (3, 3)), ("world_to_camera", (4, 4))):
+            if key in camera:
+                camera[key] = np.asarray(camera[key], dtype=np.float64).reshape(shape)
+        depth = exr.read_exr(folder / DEPTH_FILE, required=("glass", "scene"))
+        rgb_linear = None
+        if (folder / RGB_LINEAR_FILE).is_file():
+            channels = exr.read_exr(folder / RGB_LINEAR_FILE, required=("R", "G", "B"))
+            rgb_linear = np.stack([channels[c] for c in "RGB"], axis=-1)
+        return NativeSample(
+            folder=folder,
+            rgb=png.read_rgb(folder / RGB_FILE),
+            instances=png.read_gray16(folder / INSTANCES_FILE),
+            glass_depth=depth["glass"],
+            scene_depth=depth["scene"],
+            centerness=exr.read_exr(folder / CENTERNESS_FILE, required=("C",))["C"],
+            planes=jsonio.read_json(folder / PLANES_FILE)["planes"],
+            camera=camera,
+            meta=jsonio.read_json(folder / META_FILE),
+            rgb_linear=rgb_linear,
+        )
     if not folder.is_dir():
         raise DataError(f"{folder}: sample folder is missing")
     for name in REQUIRED_FILES:
