@@ -115,7 +115,8 @@ def main() -> int:
 
         scene = build_scene(_STATE.family, sample_rng(args.seed, index))
         seed = sample_seed(args.seed, index)
-        # A new scene's first render, as in the job: its kernels compile (path tracer and guide pass).
+        # A scene's first render after the other settings' (the template is rebuilt for each film and
+        # spp): what switching settings costs; a job keeps one setting and reuses its kernels.
         cold = render_scene(scene, args.width, args.height, spps[0], args.max_depth, seed=seed, guides=True)
         denoised_srgb8(cold)  # the denoiser's one-time set-up (device, weights) is not timed
         reference, seconds, self_psnr = reference_image(scene, args, seed)
@@ -175,9 +176,10 @@ def main() -> int:
     ceiling = np.mean(reference_self) + 10.0 * np.log10(4.0)
     lines += [
         "",
-        "Not in the times above: in a real run every sample is a new scene, whose first render compiles "
-        f"kernels: here {np.mean([c[0] for c in compile_s]):.2f} s per scene for the path tracer (every row) "
-        f"and {np.mean([c[1] for c in compile_s]):.2f} s more for the guide pass (denoised rows only).",
+        "Not in the times above: a scene's first render after renders at other settings (a new render "
+        f"template, whose kernels compile or come from the disk cache) took {np.mean([c[0] for c in compile_s]):.2f} s "
+        f"more for the path tracer and {np.mean([c[1] for c in compile_s]):.2f} s more for the guide pass; a "
+        "render job keeps one setting, and its samples reuse the template's kernels (see the soak).",
         f"Reference: {np.mean(reference_s):.1f} s per image; its two halves "
         f"({args.reference_spp // 2} spp each) "
         f"agree to {np.mean(reference_self):.2f} dB PSNR, so its own noise is at about {ceiling:.1f} dB "
