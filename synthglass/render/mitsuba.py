@@ -20,30 +20,13 @@ import mitsuba as mi
 import numpy as np
 
 from synthglass.render import tonemap
-from synthglass.render.scene_spec import MeshSpec, SceneSpec, scene_spec
-from synthglass.render.template import SceneTemplate, bitmap_loader, plugin_value
+from synthglass.render.scene_spec import SceneSpec, scene_spec
+from synthglass.render.template import SceneTemplate, bitmap_loader, mesh_of, plugin_value
 from synthglass.scene.types import Scene
 
 # Samples per pixel of the albedo/normal guide pass (first-hit quantities: a few samples anti-alias).
 GUIDE_SPP = 4
 GUIDE_AOVS = "albedo:albedo,normal:sh_normal"
-
-
-def _mesh(spec: MeshSpec, bsdf, emitter) -> mi.Mesh:
-    props = mi.Properties("mesh")
-    props["face_normals"] = True
-    props["bsdf"] = bsdf
-    if emitter is not None:
-        props["emitter"] = emitter
-    mesh = mi.Mesh(spec.id, len(spec.vertices), len(spec.faces), props,
-                   has_vertex_texcoords=spec.uvs is not None)
-    params = mi.traverse(mesh)
-    params["vertex_positions"] = np.ascontiguousarray(spec.vertices, dtype=np.float32).ravel()
-    params["faces"] = np.ascontiguousarray(spec.faces, dtype=np.uint32).ravel()
-    if spec.uvs is not None:
-        params["vertex_texcoords"] = np.ascontiguousarray(spec.uvs, dtype=np.float32).ravel()
-    params.update()
-    return mesh
 
 
 def load_spec(spec: SceneSpec) -> mi.Scene:
@@ -60,7 +43,7 @@ def load_spec(spec: SceneSpec) -> mi.Scene:
         description[key] = plugin_value(emitter, bitmap)
     for mesh in spec.meshes:
         emitter = mi.load_dict(plugin_value(mesh.emitter, bitmap)) if mesh.emitter is not None else None
-        description[mesh.id] = _mesh(mesh, bsdfs[mesh.bsdf], emitter)
+        description[mesh.id] = mesh_of(mesh, bsdfs[mesh.bsdf], emitter)
     return mi.load_dict(description, optimize=False)
 
 
@@ -113,7 +96,8 @@ def render_scene(
     """
     start = time.perf_counter()
     spec = scene_spec(scene, width, height, spp, max_depth, seed)
-    if mi.variant().startswith("scalar"):
+    one_off = mi.variant().startswith("scalar")
+    if one_off:
         # Nothing is compiled in scalar variants: a one-off scene (its sampler holds the seed).
         mi_scene, render_seed = load_spec(spec), 0
     else:
@@ -136,7 +120,8 @@ def render_scene(
         del aov, channels
         timings["guides_s"] = time.perf_counter() - rendered
     del mi_scene
-    _free()
+    if one_off:
+        _free()  # (the template collects before its next render anyway)
     start = time.perf_counter()
     linear = tonemap.apply_exposure(radiance, scene.exposure_ev)
     result["rgb_linear"] = linear

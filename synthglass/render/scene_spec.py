@@ -139,6 +139,8 @@ class SceneSpec:
 
 _PAD = {"type": "point", "position": Point((0.0, 0.0, 0.0)), "intensity": RGB((0.0, 0.0, 0.0)),
         "sampling_weight": PAD_WEIGHT}
+# The black surface of area lights and of the bounds (never seen lit).
+_UNLIT = {"type": "diffuse", "reflectance": RGB((0.0, 0.0, 0.0))}
 _PAD_LIGHT = {"type": "area", "radiance": RGB((0.0, 0.0, 0.0)), "sampling_weight": PAD_WEIGHT}
 
 
@@ -338,7 +340,7 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
     for index, light in enumerate(scene.lights):
         if isinstance(light, AreaLight):
             vertices, faces, uvs = _mesh([light.rect], None)
-            key = registry.bsdf({"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}, "emitter_surface")
+            key = registry.bsdf(_UNLIT, "emitter_surface")
             emitter = {"type": "area", "radiance": _rgb(light.radiance)}
             meshes.append(MeshSpec(f"light_{index}", vertices, faces, uvs, key, emitter))
         elif isinstance(light, SunLight):
@@ -357,7 +359,7 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
     emitters = {PAD_EMITTER: dict(_PAD), **environment, **suns, **points}
 
     corners = np.repeat(np.array([[-BOUNDS_M] * 3, [BOUNDS_M] * 3], dtype=np.float32), 2, axis=0)
-    unlit = registry.bsdf({"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}, "emitter_surface")
+    unlit = registry.bsdf(_UNLIT, "emitter_surface")
     meshes.append(MeshSpec("bounds", corners, np.array([[0, 1, 0], [2, 3, 2]], dtype=np.uint32), None, unlit))
     meshes.append(MeshSpec(PAD_LIGHT, HIDDEN_LIGHT_VERTICES.copy(), _QUAD_FACES.copy(), None, unlit, dict(_PAD_LIGHT)))
 

@@ -86,9 +86,9 @@ def _structure(description, images) -> str:
     return repr(description)
 
 
-def _signature(description: dict, images, loaded) -> tuple:
-    """A plugin's kind: its structure plus the parameters Mitsuba bakes into code."""
-    params = mi.traverse(loaded)
+def _signature(description: dict, images, params) -> tuple:
+    """A plugin's kind: its structure plus the parameters Mitsuba bakes into code (params: the
+    plugin's `mi.traverse`)."""
     baked = []
     for key in sorted(params.keys()):
         value = params[key]
@@ -135,7 +135,7 @@ class _Fresh:
     """A sample's plugin loaded on its own, to read its kind and parameter values from."""
 
     example: _Example
-    loaded: object
+    params: object  # mi.traverse of the loaded plugin
     kind: tuple
 
 
@@ -260,9 +260,9 @@ class SceneTemplate:
 
     @staticmethod
     def _fresh(description: dict, images: dict, bitmap) -> _Fresh:
-        loaded = mi.load_dict(plugin_value(description, bitmap))
+        params = mi.traverse(mi.load_dict(plugin_value(description, bitmap)))
         example = _Example(description, _images_named(description, images))
-        return _Fresh(example, loaded, _signature(description, images, loaded))
+        return _Fresh(example, params, _signature(description, images, params))
 
     def _read(self, spec: SceneSpec):
         bitmap = bitmap_loader(spec.images)
@@ -298,10 +298,14 @@ class SceneTemplate:
             first = first or spec
             needs.add(*self._read(spec))
             gc.collect()
-        if first is not None and (self.scene is None or _film_key(first) != self._film
-                                  or not self.layout.fits(needs)):
-            base = self.layout if self.scene is not None and _film_key(first) == self._film else _Layout()
-            self._build(first, base.grown(needs))
+        if first is not None:
+            self._make_room(first, needs)
+
+    def _make_room(self, spec: SceneSpec, needs: _Needs) -> None:
+        """Rebuild unless the live template is for this spec's film and has the slots `needs`."""
+        same_film = self.scene is not None and _film_key(spec) == self._film
+        if not (same_film and self.layout.fits(needs)):
+            self._build(spec, (self.layout if same_film else _Layout()).grown(needs))
 
     def _build(self, spec: SceneSpec, layout: _Layout) -> None:
         self.close()
@@ -356,9 +360,7 @@ class SceneTemplate:
         groups, emitters = self._read(spec)
         needs = _Needs()
         needs.add(groups, emitters)
-        if self.scene is None or _film_key(spec) != self._film or not self.layout.fits(needs):
-            base = self.layout if self.scene is not None and _film_key(spec) == self._film else _Layout()
-            self._build(spec, base.grown(needs))
+        self._make_room(spec, needs)
         self._fill(spec, groups, emitters)
         # Emitters read the scene's bounding sphere once (a sun's shadow rays start on it, as a
         # constant of the code); it is refreshed only when the box changes, i.e. after a rebuild
@@ -391,15 +393,15 @@ class SceneTemplate:
             faces = np.concatenate([m.faces + s for m, s in zip(group.meshes, starts)])
             uvs = np.concatenate([m.uvs for m in group.meshes]) if group.has_uvs else None
             _set_geometry(params, name, vertices, faces, uvs)
-            _copy(params, f"{name}.bsdf.", group.bsdf.loaded)
+            _copy(params, f"{name}.bsdf.", group.bsdf.params)
             if group.emitter is not None:
-                _copy(params, f"{name}.emitter.", group.emitter.loaded)
+                _copy(params, f"{name}.emitter.", group.emitter.params)
                 weight = group.emitter.example.description.get("sampling_weight", 1.0)
                 params[f"{name}.emitter.sampling_weight"] = float(weight)
         for kind, fresh in emitters:
             name = next_slot(self._slots_emitters, kind)
             used.add(name)
-            _copy(params, f"{name}.", fresh.loaded)
+            _copy(params, f"{name}.", fresh.params)
             params[f"{name}.sampling_weight"] = float(fresh.example.description.get("sampling_weight", 1.0))
         # Slots this sample leaves empty: the hidden square, never sampled. Hidden rather than
         # degenerate: which slots hold no area would otherwise change the code.
@@ -421,22 +423,28 @@ class SceneTemplate:
         params.update()
 
 
-def _slot_mesh(name: str, has_uvs: bool, bsdf, emitter) -> mi.Mesh:
-    """An empty slot's mesh: the hidden square (scene_spec.HIDDEN_LIGHT_VERTICES)."""
+def mesh_of(spec: MeshSpec, bsdf, emitter) -> mi.Mesh:
+    """A Mitsuba triangle mesh of a MeshSpec (flat face normals), with its BSDF and emitter."""
     props = mi.Properties("mesh")
     props["face_normals"] = True
     props["bsdf"] = bsdf
     if emitter is not None:
         props["emitter"] = emitter
-    vertices, faces = HIDDEN_LIGHT_VERTICES, _QUAD
-    mesh = mi.Mesh(name, len(vertices), len(faces), props, has_vertex_texcoords=has_uvs)
+    mesh = mi.Mesh(spec.id, len(spec.vertices), len(spec.faces), props,
+                   has_vertex_texcoords=spec.uvs is not None)
     params = mi.traverse(mesh)
-    params["vertex_positions"] = np.ascontiguousarray(vertices, dtype=np.float32).ravel()
-    params["faces"] = np.ascontiguousarray(faces, dtype=np.uint32).ravel()
-    if has_uvs:
-        params["vertex_texcoords"] = np.zeros(2 * len(vertices), dtype=np.float32)
+    params["vertex_positions"] = np.ascontiguousarray(spec.vertices, dtype=np.float32).ravel()
+    params["faces"] = np.ascontiguousarray(spec.faces, dtype=np.uint32).ravel()
+    if spec.uvs is not None:
+        params["vertex_texcoords"] = np.ascontiguousarray(spec.uvs, dtype=np.float32).ravel()
     params.update()
     return mesh
+
+
+def _slot_mesh(name: str, has_uvs: bool, bsdf, emitter) -> mi.Mesh:
+    """An empty slot's mesh: the hidden square (scene_spec.HIDDEN_LIGHT_VERTICES)."""
+    uvs = np.zeros((4, 2), np.float32) if has_uvs else None
+    return mesh_of(MeshSpec(name, HIDDEN_LIGHT_VERTICES, _QUAD, uvs, ""), bsdf, emitter)
 
 
 def _set_geometry(params, name: str, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray | None) -> None:
@@ -465,9 +473,8 @@ def _opaque(value):
     return type(value)(np.array(value).ravel().tolist())
 
 
-def _copy(params, prefix: str, loaded) -> None:
+def _copy(params, prefix: str, source) -> None:
     """Write a fresh plugin's opaque parameters into the template's slot `prefix`."""
-    source = mi.traverse(loaded)
     for key in source.keys():
         value = source[key]
         if _is_opaque_value(value):
