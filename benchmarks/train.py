@@ -1,10 +1,11 @@
-"""Training throughput (images/s) of MonoGlass3D at 630 x 504, data loading included.
+"""Training throughput (images/s) of MonoGlass3D, data loading included.
 
     python benchmarks/train.py [--devices cpu,cuda] [--variant full] [--cpu-batch 2] [--gpu-batch 4]
-                               [--steps 4] [--warmup 2] [--workers 2] [--out benchmarks/results_train.md]
+                               [--width 630] [--height 504] [--steps 4] [--warmup 2] [--workers 2]
+                               [--out benchmarks/results_train.md]
 
 Runs `synthglass train` (the engine, in-process) with configs/pretrain_synthetic.yaml on a native
-run of hand-made 630 x 504 samples (formats.examples: exact labels, written in the synthglass/1
+run of hand-made samples (630 x 504 unless --width/--height) (formats.examples: exact labels, written in the synthglass/1
 format, so reading PNG/EXR, resizing, flips and jitter all happen as in real training), with the
 backbone randomly initialised (the speed does not depend on the weights). A step's time is the
 wall time from the end of the previous step, so it includes waiting for the DataLoader; the first
@@ -27,31 +28,31 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from synthglass.engine.config import load_config
+from synthglass.engine.train_config import load_config
 from synthglass.engine.logging import read_csv
 from synthglass.engine.train import train
 from synthglass.formats import examples, native
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "synthglass" / "configs" / "pretrain_synthetic.yaml"
-WIDTH, HEIGHT = 630, 504
 
 
-def make_run(folder: Path, count: int) -> Path:
-    """`count` hand-made native samples at 630 x 504 with 3 panes each."""
+def make_run(folder: Path, count: int, width: int, height: int) -> Path:
+    """`count` hand-made native samples of width x height with 3 panes each."""
     rng = np.random.default_rng(0)
     for index in range(count):
         sample_folder = native.sample_folder(folder, index)
         sample_folder.mkdir(parents=True)
-        native.write_sample(sample_folder, **examples.example_sample(rng, width=WIDTH, height=HEIGHT, index=index))
+        native.write_sample(sample_folder, **examples.example_sample(rng, width=width, height=height, index=index))
     return folder
 
 
 def measure(device: str, run: Path, out: Path, variant: str, batch: int, steps: int, warmup: int,
-            workers: int) -> float:
+            workers: int, width: int, height: int) -> float:
     """Images per second over the steps after the warm-up."""
     config = load_config(CONFIG, [
         f"data.sources.0.root={run}", f"model.variant={variant}", "model.backbone_weights=null",
+        f"data.width={width}", f"data.height={height}",
         f"data.batch_size={batch}", f"data.num_workers={workers}", "data.max_val_samples=1",
         f"train.max_steps={warmup + steps}", "train.progress=false",
     ])
@@ -77,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--variant", default="full", help="model variant (default full: the paper's model)")
     parser.add_argument("--cpu-batch", type=int, default=2)
     parser.add_argument("--gpu-batch", type=int, default=4, help="default 4: the configs' per-GPU batch")
+    parser.add_argument("--width", type=int, default=630, help="image width (default 630)")
+    parser.add_argument("--height", type=int, default=504, help="image height (default 504)")
     parser.add_argument("--steps", type=int, default=4, help="measured steps (default 4)")
     parser.add_argument("--warmup", type=int, default=2, help="steps excluded first (default 2)")
     parser.add_argument("--workers", type=int, default=2, help="DataLoader workers (default 2)")
@@ -89,21 +92,22 @@ def main(argv: list[str] | None = None) -> int:
         scratch = Path(scratch)
         largest = max(args.cpu_batch, args.gpu_batch)
         # Enough training samples (about 80 % of a run) for every step in one epoch.
-        run = make_run(scratch / "data", int((args.warmup + args.steps) * largest / 0.75) + 4)
+        run = make_run(scratch / "data", int((args.warmup + args.steps) * largest / 0.75) + 4, args.width,
+                       args.height)
         for device in [d.strip() for d in args.devices.split(",") if d.strip()]:
             if device == "cuda" and not torch.cuda.is_available():
                 rows.append((device, "-", "no CUDA GPU on this machine: not measured"))
                 continue
             batch = args.gpu_batch if device == "cuda" else args.cpu_batch
             rate = measure(device, run, scratch / f"run_{device}", args.variant, batch, args.steps, args.warmup,
-                           args.workers)
+                           args.workers, args.width, args.height)
             precision = "bf16/fp16 autocast (train.amp auto)" if device == "cuda" else "fp32"
             rows.append((device, str(batch), f"{rate:.3f}", precision))
             print(f"{device}: {rate:.3f} images/s", file=sys.stderr)
 
     command = "python benchmarks/train.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     lines = [
-        f"Training throughput, MonoGlass3D `{args.variant}` at {WIDTH} x {HEIGHT}, data loading included",
+        f"Training throughput, MonoGlass3D `{args.variant}` at {args.width} x {args.height}, data loading included",
         "",
         f"- date: {datetime.date.today().isoformat()}; machine: {machine()}; python {platform.python_version()}, "
         f"torch {torch.__version__}, torch threads {torch.get_num_threads()}",

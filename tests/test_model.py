@@ -19,6 +19,7 @@ from synthglass.model import (  # noqa: E402
     full_config,
     init_backbone_weights,
     seg_only_config,
+    small_config,
     tiny,
     tiny_config,
 )
@@ -96,6 +97,16 @@ def test_parameter_counts_match_the_paper():
     assert sum(v for k, v in full_counts.items() if k != "total") == full_counts["total"]
     seg_total = MonoGlass3D(seg_only_config()).parameter_counts()["total"]
     assert abs(seg_total - 34.0e6) < 0.01 * 34.0e6
+
+
+def test_small_variant_is_the_full_code_path_at_cpu_size():
+    """The CPU study's model: 3-8M parameters (docs/study/cpu), every output of the full model."""
+    model = MonoGlass3D(small_config()).eval()
+    assert 3e6 <= model.parameter_counts()["total"] <= 8e6
+    with torch.no_grad():
+        out = model(torch.rand(1, 3, 182, 224))
+    assert out["seg_logits"].shape == (1, 1, 182, 224) and out["plane"].shape == (1, 3, 182, 224)
+    assert len(out["stage_seg_logits"]) == 3
 
 
 def test_model_summary_command_prints_json(capsys):

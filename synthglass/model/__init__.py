@@ -16,6 +16,7 @@ from synthglass.model.network import (
     seg_only,
     seg_only_config,
     tiny,
+    small_config,
     tiny_config,
 )
 
@@ -33,5 +34,6 @@ __all__ = [
     "seg_only",
     "seg_only_config",
     "tiny",
+    "small_config",
     "tiny_config",
 ]

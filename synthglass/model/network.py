@@ -125,7 +125,20 @@ def tiny_config(**changes) -> MonoGlass3DConfig:
     return MonoGlass3DConfig(**sizes)
 
 
-VARIANTS = {"full": full_config, "seg-only": seg_only_config, "tiny": tiny_config}
+def small_config(**changes) -> MonoGlass3DConfig:
+    """Same code path as `full` at reduced widths and depths, for training from scratch on a CPU
+    (the CPU-scale study, docs/study/cpu/): a ViT of width 192, 6 blocks, fusion and attention at
+    64 channels. Its size and speed are in BENCHMARKS.md ("Training throughput")."""
+    sizes = dict(
+        backbone_embed_dim=192, backbone_depth=6, backbone_heads=3, channels=64, norm_groups=16,
+        attention_heads=4, seg_attention_layers=2, plane_encoder_layers=1, plane_decoder_layers=2,
+        ffn_dim=256, upsample_widths=(64, 32, 16),
+    )
+    sizes.update(changes)
+    return MonoGlass3DConfig(**sizes)
+
+
+VARIANTS = {"full": full_config, "seg-only": seg_only_config, "small": small_config, "tiny": tiny_config}
 """Variant name (as the CLI spells it) -> config factory."""
 
 
