@@ -19,7 +19,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from synthglass import label_agreement, resources
-from synthglass.config import load_family
+from synthglass.family_config import load_family
 from synthglass.labels import compute_labels
 from synthglass.render.mitsuba import pixel_hits
 from synthglass.render.variant import select_variant

@@ -29,7 +29,7 @@ from collections import Counter, defaultdict
 
 import numpy as np
 
-from synthglass import config as family_config, resources
+from synthglass import family_config, resources
 from synthglass.labels import compute_labels
 from synthglass.scene import build_scene, sample_rng
 from synthglass.stats import CSV_COLUMNS, PAPER_REFERENCE

@@ -61,7 +61,7 @@ def full_planner(config):
 
 
 def test_full_matrix_expands_to_the_expected_cells():
-    from synthglass.config import KNOBS
+    from synthglass.family_config import KNOBS
 
     config = load_config(FULL)
     cells = ablate_cells.expand_cells(config)

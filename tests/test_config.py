@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from synthglass.config import (
+from synthglass.family_config import (
     BUILDER_NAMES,
     KNOBS,
     Choice,
@@ -17,7 +17,6 @@ from synthglass.config import (
     Range,
     builder_sections,
     config_from_dict,
-    config_sha256,
     config_to_dict,
     documented_yaml,
     field_docs,
@@ -26,6 +25,7 @@ from synthglass.config import (
     with_knob_off,
 )
 from synthglass.errors import UserError
+from synthglass.identity import config_digest
 from synthglass.scene import BUILDERS
 
 SCENES = Path(__file__).resolve().parents[1] / "synthglass" / "scenes"
@@ -78,16 +78,16 @@ def test_resolved_config_round_trips_through_yaml(tmp_path):
     path = write(tmp_path, yaml.safe_dump(config_to_dict(config), sort_keys=False), "config.yaml")
     again = load_family(path)
     assert again == config
-    assert config_sha256(again) == config_sha256(config)
+    assert config_digest(config_to_dict(again)) == config_digest(config_to_dict(config))
 
 
 def test_sha256_is_stable_and_follows_the_values():
     config = load_family(DEFAULT)
-    assert config_sha256(config) == config_sha256(load_family(DEFAULT))
+    assert config_digest(config_to_dict(config)) == config_digest(config_to_dict(load_family(DEFAULT)))
     camera = dataclasses.replace(config.camera, height_robot_m=Range(0.4, 0.7))
     changed = dataclasses.replace(config, camera=camera)
-    assert config_sha256(changed) != config_sha256(config)
-    assert len(config_sha256(config)) == 64
+    assert config_digest(config_to_dict(changed)) != config_digest(config_to_dict(config))
+    assert len(config_digest(config_to_dict(config))) == 64
 
 
 def test_partial_file_keeps_defaults_and_scalars_are_fixed(tmp_path):
@@ -232,7 +232,7 @@ def test_knobs_switch_off_one_randomisation_in_every_mix_member(tmp_path):
         # The derived family is a file like any other: written and read back equal.
         path = write(tmp_path, yaml.safe_dump(config_to_dict(derived), sort_keys=False), f"{knob}.yaml")
         assert load_family(path) == derived
-        assert config_sha256(derived) != config_sha256(mix)
+        assert config_digest(config_to_dict(derived)) != config_digest(config_to_dict(mix))
     with pytest.raises(UserError, match="knob"):
         with_knob_off(mix, "weather")
 

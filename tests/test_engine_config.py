@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from synthglass.cli import main
-from synthglass.engine.config import config_from_dict, config_to_dict, dump_config, load_config
+from synthglass.engine.train_config import config_from_dict, config_to_dict, dump_config, load_config
 from synthglass.errors import UserError
 
 TRAIN = Path(__file__).resolve().parents[1] / "synthglass" / "configs"

@@ -9,7 +9,7 @@ import pytest
 from torch.utils.data import DataLoader
 
 from synthglass.data.mixture import MixtureDataset
-from synthglass.engine.config import DataSection, SourceSection
+from synthglass.engine.train_config import DataSection, SourceSection
 from synthglass.engine.data import (EpochBatches, ShardBatches, build_splits, collate, epoch_batches, source_split,
                                     training_mixture)
 from synthglass.engine.logging import CsvLog, read_csv

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synthglass.engine.config import load_config
+from synthglass.engine.train_config import load_config
 from synthglass.engine.logging import read_csv
 from synthglass.engine.train import train
 from synthglass.formats import examples, native

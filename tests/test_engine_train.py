@@ -17,7 +17,7 @@ import torch
 from synthglass import geometry, metrics
 from synthglass.cli import main
 from synthglass.engine import checkpoint as checkpoints
-from synthglass.engine.config import load_config
+from synthglass.engine.train_config import load_config
 from synthglass.engine.logging import read_csv
 from synthglass.engine import distributed
 from synthglass.engine.train import Trainer, TrainingError, train

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from synthglass.cli import main
-from synthglass.config import KNOBS, Choice, IntRange, Range, load_family, with_knob_off
+from synthglass.family_config import KNOBS, Choice, IntRange, Range, load_family, with_knob_off
 from synthglass.labels import compute_labels
 from synthglass.raycast import RectSet, cast_pixel_rays
 from synthglass.scene import AreaLight, SkyLight, SunLight, build_scene, sample_rng

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from synthglass import label_agreement, resources
-from synthglass.config import load_family
+from synthglass.family_config import load_family
 from synthglass.labels import compute_labels
 from synthglass.scene import build_scene, sample_rng
 

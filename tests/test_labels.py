@@ -261,7 +261,7 @@ def test_scene_without_glass():
 def test_labels_of_a_built_scene_are_consistent():
     """Smoke test on the scene builder's default family (skipped until the builder exists)."""
     builders = pytest.importorskip("synthglass.scene.builders")
-    from synthglass.config import FamilyConfig
+    from synthglass.family_config import FamilyConfig
 
     scene = builders.build_scene(FamilyConfig(), np.random.default_rng(0))
     labels = compute_labels(scene, 64, 48)

@@ -7,9 +7,9 @@ import pytest
 
 from synthglass import resources
 from synthglass.cli import main
-from synthglass.config import load_family
+from synthglass.family_config import load_family
 from synthglass.engine import ablate_config
-from synthglass.engine import config as train_config
+from synthglass.engine import train_config
 from synthglass.errors import UserError
 
 

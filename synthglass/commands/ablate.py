@@ -31,21 +31,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run nothing: rewrite results.csv, results.md and the plots from the "
                              "finished cells")
     parser.add_argument("--print-config", action="store_true",
-                        help="print the resolved study config and exit")
+                        help="print the resolved study config, every field with its docstring, and exit")
 
 
 def run(args: argparse.Namespace) -> int:
-    import yaml
-
     from synthglass.engine import ablate
-    from synthglass.engine.ablate_config import config_to_dict, load_config
+    from synthglass.engine.ablate_config import documented_config, load_config
     from synthglass.errors import UserError
 
     if args.threads is not None and args.threads < 1:
         raise UserError(f"--threads must be >= 1, got {args.threads}")
     config = load_config(args.config, args.overrides)
     if args.print_config:
-        print(yaml.safe_dump(config_to_dict(config), sort_keys=False), end="")
+        print(documented_config(config), end="")
         return 0
     from synthglass.generate import Shard
 

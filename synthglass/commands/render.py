@@ -14,6 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default=None,
                         help="scene family: a YAML file or a packaged name, see synthglass families "
                              "(default mix)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a field of the scene family (dotted keys, YAML values; repeatable), "
+                             "e.g. --set lighting.mode=night --set 'room.width_m=[5, 8]'")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default: renders/<family>)")
     parser.add_argument("--seed", type=int, default=0, help="run seed; sample i uses (seed, i) (default 0)")
     parser.add_argument("--width", type=int, default=630, help="image width in pixels (default 630)")
@@ -50,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     scene_file = resources.scene_file(args.scene)
     shard = Shard.parse(args.shard)
     out = args.out if args.out is not None else Path("renders") / scene_file.stem
+    if args.overrides:
+        scene_file = overridden_family(scene_file, args.overrides, out)
     job = RenderJob(
         scene_file=scene_file,
         out=out,
@@ -70,3 +75,24 @@ def run(args: argparse.Namespace) -> int:
         stall_timeout=args.stall_timeout,
     )
     return run_job(job)
+
+
+def overridden_family(scene_file: Path, overrides: list[str], out: Path) -> Path:
+    """The family of `scene_file` with `--set` overrides, written as a derived family file into
+    the run folder (a hidden file named by its content, so every render process, Ray tasks on
+    other hosts included, reads the same family). Raises UserError before writing anything."""
+    import os
+
+    import yaml
+
+    from synthglass import family_config
+    from synthglass.identity import config_digest
+
+    data = family_config.config_to_dict(family_config.load_family(scene_file, overrides))
+    path = out / f".family-{scene_file.stem}-{config_digest(data, 8)}.yaml"
+    if not path.is_file():
+        out.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        temporary.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        os.replace(temporary, path)
+    return path

@@ -25,11 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threads", type=int, default=None,
                         help="torch CPU threads per process (overrides train.threads; default all cores)")
     parser.add_argument("--print-config", action="store_true",
-                        help="print the resolved config (after --set) and exit")
+                        help="print the resolved config (after --set), every field with its docstring, and exit")
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.engine import config as train_config
+    from synthglass.engine import train_config
     from synthglass.engine.train import train
 
     overrides = list(args.overrides)
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
         overrides.append(f"train.threads={args.threads}")
     config = train_config.load_config(args.config, overrides)
     if args.print_config:
-        print(train_config.dump_config(config), end="")
+        print(train_config.documented_config(config), end="")
         return 0
     out = args.out if args.out is not None else Path("runs") / args.config.stem
     summary = train(config, out, init=args.init, resume=args.resume, device=args.device,

@@ -32,6 +32,7 @@ from synthglass.engine import ablate_cells, ablate_data, ablate_report
 from synthglass.engine.ablate_cells import CellSpec, Planner, PretrainSpec
 from synthglass.engine.ablate_config import AblationConfig, config_to_dict
 from synthglass.errors import UserError
+from synthglass.identity import config_digest
 
 CELL_FORMAT = "synthglass-ablation-cell/1"
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
@@ -76,7 +77,7 @@ class Study:
         self.failed_pretraining: dict[str, str] = {}
         self.target = ablate_data.target_root(config, self.cache, origin, build)  # may render the proxy
         self.sets = ablate_data.SyntheticSets(config, self.cache)
-        target_identity = ({"proxy_target": ablate_data.short_hash(ablate_data.proxy_identity(config))}
+        target_identity = ({"proxy_target": config_digest(ablate_data.proxy_identity(config), 8)}
                            if config.proxy_target is not None else {"root": config.real.root})
         self.planner = Planner(config, origin, target_identity, self.sets.identity)
         self.tables = ablate_cells.table_cells(config)
@@ -122,7 +123,7 @@ class Study:
         pretraining is never run by two shards."""
         job = ablate_cells.pretrain_of(cell)
         key = self.planner.pretrain_id(job) if job is not None else self.ids[cell]
-        return int(ablate_data.short_hash(key), 16) % self.shard[1]
+        return int(config_digest(key, 8), 16) % self.shard[1]
 
     def prepare(self) -> list[Path]:
         """Render every synthetic set the cells need (the target is built by the constructor), so

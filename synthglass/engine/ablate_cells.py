@@ -14,18 +14,15 @@ import copy
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from synthglass.engine import config as train_config
+from synthglass.identity import config_digest, result_identity
+from synthglass.engine import train_config
 from synthglass.engine.ablate_config import AblationConfig, knob_list
-from synthglass.engine.ablate_data import renders_for_training, short_hash
+from synthglass.engine.ablate_data import renders_for_training
 
 REAL_NAME = "real"
 SYNTHETIC_NAME = "synthetic"
 TARGET_PLACEHOLDER = "<target>"
 ALL_KNOBS = "all-knobs"
-# Training fields that change how a run runs, not what it computes: left out of cell ids, so that
-# e.g. more CPU threads or another cache folder on a rerun still finds the finished cells.
-RUN_ONLY_KEYS = (("description",), ("train", "threads"), ("train", "progress"), ("train", "log_every"),
-                 ("train", "checkpoint_every"), ("data", "num_workers"), ("data", "cache_dir"))
 
 
 @dataclass(frozen=True)
@@ -43,10 +40,6 @@ class CellSpec:
     @property
     def uses_pretraining(self) -> bool:
         return self.source in ("synthetic_only", "pretrain_finetune")
-
-    @property
-    def uses_real(self) -> bool:
-        return self.source != "synthetic_only"
 
     def label(self) -> str:
         """Readable name: `pretrain_finetune-n2000-f0.25-s0`, `synthetic_only-n2000-no_camera-s0`."""
@@ -192,30 +185,22 @@ class Planner:
         return data
 
     def identity(self, train: dict | None) -> dict | None:
-        """A training config with its data roots replaced by what the data is (render identity or
-        target identity), so ids do not depend on where the cache folder lies."""
+        """A training config without its run-only fields (`synthglass.identity.result_identity`) and
+        with its data roots replaced by what the data is (render identity or target identity), so
+        ids do not depend on where the cache folder lies or on how many threads ran a cell."""
         if train is None:
             return None
-        plain = copy.deepcopy(train)
-        for path in RUN_ONLY_KEYS:
-            node = plain
-            for key in path[:-1]:
-                node = node.get(key, {})
-            node.pop(path[-1], None)
-        # Fields added after studies were run: left out at their defaults, so earlier ids hold.
-        if not plain["data"].get("mix_per_batch", False):
-            plain["data"].pop("mix_per_batch", None)
+        plain = result_identity(train_config.TrainConfig, copy.deepcopy(train))
         for source in plain["data"]["sources"]:
-            source.pop("validate", None)  # checks on reading change how a run runs, not its result
             if source["root"] == TARGET_PLACEHOLDER:
                 source["root"] = {"target": self.target_identity}
             else:
                 knob, n = parse_synthetic_placeholder(source["root"])
-                source["root"] = {"synthetic": short_hash(self.synthetic_identity(knob)), "runs": n}
+                source["root"] = {"synthetic": config_digest(self.synthetic_identity(knob), 8), "runs": n}
         return plain
 
     def pretrain_id(self, job: PretrainSpec) -> str:
-        return f"{job.label()}-{short_hash(self.identity(self.pretrain_config(job)))}"
+        return f"{job.label()}-{config_digest(self.identity(self.pretrain_config(job)), 8)}"
 
     def cell_identity(self, cell: CellSpec, with_seed: bool = True) -> dict:
         job = pretrain_of(cell)
@@ -230,12 +215,12 @@ class Planner:
                 "eval": {"split": "test", "checkpoint": "best.pt"}}
 
     def cell_id(self, cell: CellSpec) -> str:
-        return f"{cell.label()}-{short_hash(self.cell_identity(cell))}"
+        return f"{cell.label()}-{config_digest(self.cell_identity(cell), 8)}"
 
     def group_id(self, cell: CellSpec) -> str:
         """The cell without its seed: the rows that results.md averages over seeds."""
         label = cell.label().rsplit("-s", 1)[0]
-        return f"{label}-{short_hash(self.cell_identity(cell, with_seed=False))}"
+        return f"{label}-{config_digest(self.cell_identity(cell, with_seed=False), 8)}"
 
 
 def synthetic_placeholder(knob: str | None, n: int) -> str:

@@ -4,7 +4,8 @@ A study trains MonoGlass3D in several ways and evaluates every run ("cell") on t
 split of the target domain: the real dataset (GS3D layout), or, for tests and CPU demos, a
 stand-in *proxy target domain* rendered from a deliberately different scene family and exported
 to GS3D, labelled as a proxy in every output. Unknown keys are errors naming the file and the
-key; `--set dotted.key=value` overrides any field (YAML values), as for training configs.
+key; `--set dotted.key=value` overrides any field (YAML values), as for training configs. Every
+field is a `typed_config.setting` with its docstring (`--print-config` shows them).
 
 Data paths are relative to the working directory (as in training configs); `base_train` is
 looked up beside the study config first (`synthglass.resources`).
@@ -12,13 +13,13 @@ looked up beside the study config first (`synthglass.resources`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from synthglass import resources
-from synthglass.engine import typed
+from synthglass import identity, resources, typed_config
 from synthglass.errors import UserError
+from synthglass.typed_config import section, setting
 
 SOURCES = ("real_only", "synthetic_only", "pretrain_finetune", "mixed")
 """Ways to train a cell: on the real training split only; on renders only (zero-shot on the
@@ -35,38 +36,36 @@ PROXY_LABEL = "proxy target domain, not real data"
 class RenderSection:
     """How a render set is made (`synthglass.generate.RenderSettings` plus job options)."""
 
-    width: int = 630
-    """Image width in pixels (the paper trains at 630)."""
-    height: int = 504
-    """Image height in pixels (the paper trains at 504)."""
-    spp: int = 64
-    """Samples per pixel of the path tracer."""
-    max_depth: int = 12
-    """Longest light path."""
-    workers: int = 1
-    """Render processes on this machine."""
-    variant: str | None = None
-    """Mitsuba variant (None: automatic, see `synthglass render --variant`)."""
+    width: int = setting(630, "Image width in pixels (the paper trains at 630).")
+    height: int = setting(504, "Image height in pixels (the paper trains at 504).")
+    spp: int = setting(64, "Samples per pixel of the path tracer.")
+    max_depth: int = setting(12, "Longest light path.")
+    workers: int = setting(1, "Render processes on this machine.", run_only=True)
+    variant: str | None = setting(
+        None,
+        "Mitsuba variant (None: automatic, see `synthglass render --variant`).", run_only=True)
 
     def __post_init__(self):
         if self.width < 16 or self.height < 16 or self.spp < 1 or self.max_depth < 2 or self.workers < 1:
             raise ValueError("need width, height >= 16, spp >= 1, max_depth >= 2, workers >= 1")
 
     def identity(self) -> dict:
-        """The settings that decide the pixels (not how many processes made them)."""
-        return {"width": self.width, "height": self.height, "spp": self.spp, "max_depth": self.max_depth}
+        """The settings that decide the pixels (not how the job was run)."""
+        return identity.result_identity(RenderSection, typed_config.to_plain(self))
 
 
 @dataclass
 class RealSection:
     """The target domain: a GS3D root with train/ and test/."""
 
-    root: str | None = None
-    """Folder of the real dataset (GS3D layout, docs/CONVENTIONS.md). For a proxy target it may
-    be null: the proxy is then built in `<out>/cache/proxy_target/`."""
-    proxy: bool = False
-    """The folder holds (or will hold) the rendered proxy target domain, not real data; implied
-    by a `proxy_target` section. Outputs then say "proxy target domain, not real data"."""
+    root: str | None = setting(
+        None,
+        "Folder of the real dataset (GS3D layout, docs/CONVENTIONS.md). For a proxy target it may"
+        " be null: the proxy is then built in `<out>/cache/proxy_target/`.")
+    proxy: bool = setting(
+        False,
+        "The folder holds (or will hold) the rendered proxy target domain, not real data; implied"
+        ' by a `proxy_target` section. Outputs then say "proxy target domain, not real data".')
 
 
 @dataclass
@@ -74,21 +73,22 @@ class ProxyTargetSection:
     """How the stand-in target domain is made when its folder is missing: a scene family (with
     changes that set it apart from the synthetic family), rendered and exported to GS3D."""
 
-    family: str = "default"
-    """Scene family file, or a packaged family's name (`synthglass families`)."""
-    changes: dict[str, Any] = field(default_factory=dict)
-    """Nested keys merged into the family (e.g. `{lighting: {mode: night}}`): what makes the proxy
-    domain differ from the renders the models are trained on. Validated as a family file."""
-    n: int = 64
-    """Frames rendered (split into train/ and test/ by the export)."""
-    seed: int = 1000
-    """Run seed of the proxy render (keep it apart from the synthetic family's)."""
-    test_fraction: float = 0.25
-    """Share of frames in test/ (the split every cell is evaluated on)."""
-    frames_per_sequence: int = 4
-    """Consecutive frames grouped into one GS3D sequence, so that validation and
-    `real_fraction` work on sequences as with the real dataset."""
-    render: RenderSection = field(default_factory=RenderSection)
+    family: str = setting(
+        "default",
+        "Scene family file, or a packaged family's name (`synthglass families`).")
+    changes: dict[str, Any] = setting(
+        {},
+        "Nested keys merged into the family (e.g. `{lighting: {mode: night}}`): what makes the "
+        "proxy domain differ from the renders the models are trained on. Validated as a family "
+        "file.")
+    n: int = setting(64, "Frames rendered (split into train/ and test/ by the export).")
+    seed: int = setting(1000, "Run seed of the proxy render (keep it apart from the synthetic family's).")
+    test_fraction: float = setting(0.25, "Share of frames in test/ (the split every cell is evaluated on).")
+    frames_per_sequence: int = setting(
+        4,
+        "Consecutive frames grouped into one GS3D sequence, so that validation and "
+        "`real_fraction` work on sequences as with the real dataset.")
+    render: RenderSection = section(RenderSection, "How the proxy target's frames are rendered.")
 
     def __post_init__(self):
         if self.n < 2 or self.frames_per_sequence < 1 or not 0.0 < self.test_fraction < 1.0:
@@ -99,14 +99,15 @@ class ProxyTargetSection:
 class SyntheticSection:
     """The renders that pretrain (or are mixed into) the models."""
 
-    family: str = "default"
-    """Scene family file, or a packaged family's name (`synthglass families`)."""
-    seed: int = 0
-    """Run seed of the renders (every size is a prefix of the same run)."""
-    size: int | None = None
-    """Training images of the synthetic set used by the source, real-budget and knob rows
-    (default: the largest of `matrix.synthetic_sizes`)."""
-    render: RenderSection = field(default_factory=RenderSection)
+    family: str = setting(
+        "default",
+        "Scene family file, or a packaged family's name (`synthglass families`).")
+    seed: int = setting(0, "Run seed of the renders (every size is a prefix of the same run).")
+    size: int | None = setting(
+        None,
+        "Training images of the synthetic set used by the source, real-budget and knob rows "
+        "(default: the largest of `matrix.synthetic_sizes`).")
+    render: RenderSection = section(RenderSection, "How the synthetic renders are made.")
 
     def __post_init__(self):
         if self.size is not None and self.size < 1:
@@ -117,35 +118,47 @@ class SyntheticSection:
 class StageSection:
     """Overrides of the training config for one stage (`--set` syntax: `key=value`)."""
 
-    set: list[str] = field(default_factory=list)
+    set: list[str] = setting([], "")
 
 
 @dataclass
 class MatrixSection:
     """Which cells the study runs (rows of its tables)."""
 
-    sources: list[Source] = field(default_factory=lambda: list(SOURCES))
-    """Source rows (each at every real fraction, synthetic_only once)."""
-    real_fractions: list[float] = field(default_factory=lambda: [0.1, 0.25, 0.5, 1.0])
-    """Shares of the real training split (nested subsets of whole sequences, data.real_fraction)."""
-    synthetic_sizes: list[int] = field(default_factory=list)
-    """Training images of the synthetic scale rows (empty: no scale study)."""
-    scale_sources: list[SyntheticSource] = field(
-        default_factory=lambda: ["synthetic_only", "pretrain_finetune"])
-    """Sources of the scale rows."""
-    scale_real_fraction: float | None = None
-    """Real fraction of the scale rows that use real data (default: the smallest real fraction)."""
-    knobs: list[str] = field(default_factory=list)
-    """Scene-family knobs (synthglass.config.KNOBS) switched off one at a time, or ["all"]."""
-    knob_sources: list[SyntheticSource] = field(default_factory=lambda: ["synthetic_only"])
-    """Sources of the leave-one-out rows (synthetic_only measures what each knob buys zero-shot)."""
-    knob_real_fraction: float | None = None
-    """Real fraction of the knob rows that use real data (default: the smallest real fraction)."""
-    seeds: list[int] = field(default_factory=lambda: [0])
-    """Training seeds: every cell runs once per seed; tables show mean ± standard deviation."""
-    mix_ratio: float = 0.5
-    """Share of synthetic samples drawn into each epoch (and so, on average, each batch) of a
-    `mixed` cell; the rest are real."""
+    sources: list[Source] = setting(
+        list(SOURCES),
+        "Source rows (each at every real fraction, synthetic_only once).")
+    real_fractions: list[float] = setting(
+        [0.1, 0.25, 0.5, 1.0],
+        "Shares of the real training split (nested subsets of whole sequences, "
+        "data.real_fraction).")
+    synthetic_sizes: list[int] = setting(
+        [],
+        "Training images of the synthetic scale rows (empty: no scale study).")
+    scale_sources: list[SyntheticSource] = setting(
+        ["synthetic_only", "pretrain_finetune"],
+        "Sources of the scale rows.")
+    scale_real_fraction: float | None = setting(
+        None,
+        "Real fraction of the scale rows that use real data (default: the smallest real "
+        "fraction).")
+    knobs: list[str] = setting(
+        [],
+        'Scene-family knobs (synthglass.family_config.KNOBS) switched off one at a time, or ["all"].')
+    knob_sources: list[SyntheticSource] = setting(
+        ["synthetic_only"],
+        "Sources of the leave-one-out rows (synthetic_only measures what each knob buys "
+        "zero-shot).")
+    knob_real_fraction: float | None = setting(
+        None,
+        "Real fraction of the knob rows that use real data (default: the smallest real fraction).")
+    seeds: list[int] = setting(
+        [0],
+        "Training seeds: every cell runs once per seed; tables show mean ± standard deviation.")
+    mix_ratio: float = setting(
+        0.5,
+        "Share of synthetic samples drawn into each epoch (and so, on average, each batch) of a "
+        "`mixed` cell; the rest are real.")
 
     def __post_init__(self):
         for name in ("sources", "seeds", "scale_sources", "knob_sources", "real_fractions", "synthetic_sizes",
@@ -175,10 +188,8 @@ class MatrixSection:
 class EvalSection:
     """The test pass of every cell (`synthglass eval` on the target's test split)."""
 
-    batch_size: int = 4
-    """Images per forward pass."""
-    workers: int = 0
-    """DataLoader processes."""
+    batch_size: int = setting(4, "Images per forward pass.")
+    workers: int = setting(0, "DataLoader processes.")
 
     def __post_init__(self):
         if self.batch_size < 1 or self.workers < 0:
@@ -189,38 +200,45 @@ class EvalSection:
 class ReportSection:
     """What results.md and the plots show."""
 
-    table_metrics: list[str] = field(default_factory=lambda: [
-        "iou", "f1", "seg_mae", "ber", "abs_rel", "depth_mae", "rmse", "delta1", "delta2", "delta3"])
-    """Metric columns of results.md (flat names of `synthglass.engine.evaluate.METRIC_NAMES`)."""
-    plot_metrics: list[str] = field(default_factory=lambda: ["iou", "delta1", "abs_rel"])
-    """Metrics drawn in the plots, one panel each."""
+    table_metrics: list[str] = setting(
+        [
+        "iou", "f1", "seg_mae", "ber", "abs_rel", "depth_mae", "rmse", "delta1", "delta2", "delta3"],
+        "Metric columns of results.md (flat names of `synthglass.engine.evaluate.METRIC_NAMES`).")
+    plot_metrics: list[str] = setting(
+        ["iou", "delta1", "abs_rel"],
+        "Metrics drawn in the plots, one panel each.")
 
 
 @dataclass
 class AblationConfig:
     """A whole domain-gap study."""
 
-    description: str = ""
-    """Free text: what the study is for."""
-    real: RealSection = field(default_factory=RealSection)
-    proxy_target: ProxyTargetSection | None = None
-    """How to make the proxy target domain (needed when the proxy's folder does not exist yet)."""
-    synthetic: SyntheticSection = field(default_factory=SyntheticSection)
-    base_train: str = "finetune_real.yaml"
-    """Training config every run starts from (model, optimiser, schedule, image size): a path
-    beside this file or from the working directory, or a packaged config's name."""
-    set: list[str] = field(default_factory=list)
-    """Overrides of base_train for every run (`key=value`, as `synthglass train --set`)."""
-    pretrain: StageSection = field(default_factory=StageSection)
-    """Extra overrides of the synthetic pretraining (the synthetic_only cells' runs)."""
-    finetune: StageSection = field(default_factory=StageSection)
-    """Extra overrides of the runs on real data (real_only, pretrain_finetune, mixed)."""
-    matrix: MatrixSection = field(default_factory=MatrixSection)
-    eval: EvalSection = field(default_factory=EvalSection)
-    report: ReportSection = field(default_factory=ReportSection)
-    cache: str | None = None
-    """Folder of renders, exports and pretraining runs shared between cells (and between studies
-    that name the same folder); default `<out>/cache`."""
+    description: str = setting("", "Free text: what the study is for.")
+    real: RealSection = section(RealSection, "The target domain: a GS3D root with train/ and test/.")
+    proxy_target: ProxyTargetSection | None = setting(
+        None,
+        "How to make the proxy target domain (needed when the proxy's folder does not exist yet).")
+    synthetic: SyntheticSection = section(SyntheticSection, "The renders that pretrain (or are mixed into) the models.")
+    base_train: str = setting(
+        "finetune_real.yaml",
+        "Training config every run starts from (model, optimiser, schedule, image size): a path "
+        "beside this file or from the working directory, or a packaged config's name.")
+    set: list[str] = setting(
+        [],
+        "Overrides of base_train for every run (`key=value`, as `synthglass train --set`).")
+    pretrain: StageSection = section(
+        StageSection,
+        "Extra overrides of the synthetic pretraining (the synthetic_only cells' runs).")
+    finetune: StageSection = section(
+        StageSection,
+        "Extra overrides of the runs on real data (real_only, pretrain_finetune, mixed).")
+    matrix: MatrixSection = section(MatrixSection, "Which cells the study runs (rows of its tables).")
+    eval: EvalSection = section(EvalSection, "The test pass of every cell.")
+    report: ReportSection = section(ReportSection, "What results.md and the plots show.")
+    cache: str | None = setting(
+        None,
+        "Folder of renders, exports and pretraining runs shared between cells (and between "
+        "studies that name the same folder); default `<out>/cache`.")
 
     @property
     def is_proxy(self) -> bool:
@@ -263,22 +281,18 @@ def _check(config: AblationConfig, origin: str) -> None:
             if name not in known:
                 raise UserError(f"{origin}: report.{key}: unknown metric {name!r}; known: {sorted(known)}")
     if config.matrix.knobs:
-        knobs = available_knobs(origin)
+        knobs = available_knobs()
         unknown = [k for k in config.matrix.knobs if k != "all" and k not in knobs]
         if unknown or ("all" in config.matrix.knobs and len(config.matrix.knobs) > 1):
             raise UserError(f"{origin}: matrix.knobs = {config.matrix.knobs}: allowed ['all'] or a list of "
                             f"{knobs}")
 
 
-def available_knobs(origin: str = "<config>") -> list[str]:
-    """Names of the scene-family knobs (`synthglass.config.KNOBS`)."""
-    from synthglass import config as family_config
+def available_knobs() -> list[str]:
+    """Names of the scene-family knobs (`synthglass.family_config.KNOBS`)."""
+    from synthglass import family_config
 
-    knobs = getattr(family_config, "KNOBS", None)
-    if knobs is None or not hasattr(family_config, "with_knob_off"):
-        raise UserError(f"{origin}: matrix.knobs needs synthglass.config.KNOBS and with_knob_off, which this "
-                        "installation lacks")
-    return [str(name) for name in knobs]
+    return list(family_config.KNOBS)
 
 
 def knob_list(config: AblationConfig) -> list[str]:
@@ -291,8 +305,8 @@ def knob_list(config: AblationConfig) -> list[str]:
 def config_from_dict(data, origin: str = "<dict>") -> AblationConfig:
     """A checked AblationConfig from a mapping; UserError naming `origin`."""
     try:
-        config = typed.parse_dataclass(AblationConfig, data)
-    except typed.ConfigError as error:
+        config = typed_config.parse_dataclass(AblationConfig, data)
+    except typed_config.ConfigError as error:
         raise UserError(f"{origin}: {error.message}") from None
     _check(config, origin)
     return config
@@ -302,11 +316,17 @@ def load_config(path: Path | str, overrides: list[str] = ()) -> AblationConfig:
     """Read a study config (a file, or a packaged config by name; yaml.safe_load) and apply `--set`
     overrides in order; `base_train` is resolved beside it. UserError."""
     path = resources.config_file(path)
-    config = typed.load_yaml_config(path, AblationConfig, config_from_dict, overrides)
+    data = typed_config.load_yaml(path, f"config file not found: {path}")
+    config = typed_config.apply_overrides(data, AblationConfig, overrides, config_from_dict, str(path))
     # A packaged study names its packaged training config by file name, whatever the working directory.
     config.base_train = str(resources.config_file(config.base_train, beside=path.parent))
     return config
 
 
 def config_to_dict(config: AblationConfig) -> dict:
-    return typed.to_plain(config)
+    return typed_config.to_plain(config)
+
+
+def documented_config(config: AblationConfig) -> str:
+    """YAML text of a study config with every field's docstring as a comment (`--print-config`)."""
+    return typed_config.documented_yaml(AblationConfig, config_to_dict(config))

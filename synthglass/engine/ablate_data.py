@@ -1,7 +1,7 @@
 """Renders and exports of a domain-gap study, cached in its cache folder and shared by cells.
 
 - `cache/families/`: the family files rendered (knob-off families derived with
-  `synthglass.config.with_knob_off`, the proxy family with its `changes` merged in);
+  `synthglass.family_config.with_knob_off`, the proxy family with its `changes` applied);
 - `cache/synthetic/<family>-<hash>/pool/`: one render run per family; it grows when a larger
   set is asked for (sample i depends only on (seed, i), so a run of n samples is the first n of
   any longer run);
@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import os
 import shutil
@@ -27,6 +26,7 @@ import yaml
 from synthglass.engine.ablate_config import PROXY_LABEL, AblationConfig, RenderSection
 from synthglass.errors import UserError
 from synthglass.formats import gs3d, native
+from synthglass.identity import config_digest
 from synthglass.formats.splits import index_split
 
 PROXY_RECORD = "synthglass_proxy.json"
@@ -37,38 +37,16 @@ class RenderFailed(UserError):
     """A render or export the study needs did not complete."""
 
 
-def short_hash(value) -> str:
-    """8 hex digits of SHA-256 of canonical JSON of `value`."""
-    text = json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:8]
-
-
-def _merge(base: dict, changes: dict) -> dict:
-    merged = dict(base)
-    for key, value in changes.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict) and not _is_choice(merged[key]):
-            merged[key] = _merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
-
-
-def _is_choice(value: dict) -> bool:
-    """A categorical {option: weight} map (replaced whole, not merged key by key)."""
-    numbers = (isinstance(v, (int, float)) and not isinstance(v, bool) for v in value.values())
-    return bool(value) and all(numbers)
-
-
 def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None) -> dict:
-    """The resolved family (`config_to_dict`) of a family file or name, with `changes` merged in
-    and `knob` switched off; validated by `synthglass.config.config_from_dict`."""
-    from synthglass import config as family_config, resources
+    """The resolved family (`config_to_dict`) of a family file or name, with `changes` applied
+    as overrides (`family_config.family_with_changes`) and `knob` switched off."""
+    from synthglass import family_config, resources
 
     path = resources.scene_file(name_or_path)
     family = family_config.load_family(path)
     if changes:
-        merged = _merge(family_config.config_to_dict(family), changes)
-        family = family_config.config_from_dict(merged, f"{path} with the changes of proxy_target.changes")
+        family = family_config.family_with_changes(family, changes,
+                                                   f"{path} with the changes of proxy_target.changes")
     if knob is not None:
         family = family_config.with_knob_off(family, knob)
     return family_config.config_to_dict(family)
@@ -76,7 +54,7 @@ def family_data(name_or_path: str, changes: dict | None = None, knob: str | None
 
 def write_family(folder: Path, stem: str, data: dict) -> Path:
     """`folder/<stem>-<hash>.yaml` holding `data` (written once; the hash names its content)."""
-    path = folder / f"{stem}-{short_hash(data)}.yaml"
+    path = folder / f"{stem}-{config_digest(data, 8)}.yaml"
     if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True)
         temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -139,7 +117,7 @@ class SyntheticSets:
 
     def pool_folder(self, knob: str | None) -> Path:
         stem, _ = self.family(knob)
-        return self.cache / "synthetic" / f"{stem}-{short_hash(self.identity(knob))}"
+        return self.cache / "synthetic" / f"{stem}-{config_digest(self.identity(knob), 8)}"
 
     def view(self, knob: str | None, n: int) -> Path:
         """The run folder of the first n samples of the pool (rendered and linked when missing)."""
@@ -197,7 +175,7 @@ def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = 
     if config.real.root is not None:
         root = Path(config.real.root)
     elif config.proxy_target is not None:
-        root = cache / f"proxy_target-{short_hash(proxy_identity(config))}" / "gs3d"
+        root = cache / f"proxy_target-{config_digest(proxy_identity(config), 8)}" / "gs3d"
     else:
         raise UserError(f"{origin}: real.root is null and there is no proxy_target section to build one")
     if not build:
@@ -207,7 +185,7 @@ def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = 
         identity = proxy_identity(config)
         if record.is_file():
             saved = json.loads(record.read_text(encoding="utf-8"))
-            if saved.get("identity_sha") != short_hash(identity):
+            if saved.get("identity_sha") != config_digest(identity, 8):
                 raise UserError(f"{origin}: real.root = {str(root)!r} holds a proxy target built from "
                                 "another proxy_target section: delete it or point real.root elsewhere")
             return root
@@ -231,7 +209,7 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
     from synthglass.formats.export_gs3d import export_run
 
     proxy = config.proxy_target
-    folder = cache / f"proxy_target-{short_hash(identity)}"
+    folder = cache / f"proxy_target-{config_digest(identity, 8)}"
     family_file = write_family(cache / "families", "proxy_target", identity["family"])
     render = folder / "render"
     render_run(family_file, render, proxy.n, proxy.seed, proxy.render)
@@ -240,7 +218,7 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
     summary = export_run(render, assembling, test_fraction=proxy.test_fraction,
                          frames_per_sequence=proxy.frames_per_sequence)
     frames = {split: [name for name, _ in gs3d.list_frames(assembling, split)] for split in gs3d.SPLITS}
-    record = {"format": PROXY_FORMAT, "label": PROXY_LABEL, "identity_sha": short_hash(identity),
+    record = {"format": PROXY_FORMAT, "label": PROXY_LABEL, "identity_sha": config_digest(identity, 8),
               "identity": identity, "render": str(render), "frames": frames,
               "exported": {split: len(indices) for split, indices in summary.written.items()}}
     text = json.dumps(record, indent=1, sort_keys=True) + "\n"

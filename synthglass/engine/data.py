@@ -29,7 +29,7 @@ from synthglass.data import splits as data_splits
 from synthglass.data.datasets import GS3DDataset, NativeDataset
 from synthglass.data.mixture import MixtureDataset, block_counts
 from synthglass.data.transforms import Compose, Normalize, PhotometricJitter, RandomFlip, Resize
-from synthglass.engine.config import DataSection, SourceSection
+from synthglass.engine.train_config import DataSection, SourceSection
 from synthglass.errors import DataError, UserError
 from synthglass.formats import gs3d, jsonio, native
 from synthglass.formats.splits import unit_hash

@@ -14,7 +14,6 @@ an uninterrupted one. A NaN or Inf loss or gradient norm skips its step on every
 
 from __future__ import annotations
 
-import fnmatch
 import math
 import time
 import warnings
@@ -24,21 +23,17 @@ import torch
 import yaml
 from torch.nn.parallel import DistributedDataParallel
 
+from synthglass import identity
 from synthglass.engine import checkpoint as checkpoints
 from synthglass.engine import data as engine_data
 from synthglass.engine import distributed, evaluate
-from synthglass.engine.config import TrainConfig, config_from_dict, config_to_dict, dump_config
+from synthglass.engine.train_config import TrainConfig, config_from_dict, config_to_dict, dump_config
 from synthglass.engine.logging import CsvLog, TensorBoardLog, progress_bar
 from synthglass.errors import UserError
 from synthglass.losses import monoglass3d_loss
 from synthglass.model import network
 from synthglass.model.backbone import init_backbone_weights
 
-# Config fields a resumed run may change (how long and how it runs, not what it computes);
-# `*` stands for a source's position in data.sources.
-RESUMABLE_CHANGES = ("description", "train.epochs", "train.max_steps", "train.threads", "train.progress",
-                     "train.checkpoint_every", "train.log_every", "data.num_workers", "data.cache_dir",
-                     "model.backbone_weights", "data.sources.*.validate")
 # Loss terms written to train.csv (every term, per stage, goes to TensorBoard).
 CSV_TERMS = ("total", "seg", "seg_bce", "seg_iou", "centerness", "plane", "plane_param", "plane_dist", "plane_depth")
 
@@ -47,34 +42,16 @@ class TrainingError(UserError):
     """The run cannot go on (too many non-finite losses, too little data)."""
 
 
-def _flatten(mapping: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in mapping.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict) and value and key not in ("overrides",):
-            flat.update(_flatten(value, name + "."))
-        elif key == "sources" and isinstance(value, list) and all(isinstance(item, dict) for item in value):
-            flat[f"{name}.count"] = len(value)
-            for position, item in enumerate(value):
-                flat.update(_flatten(item, f"{name}.{position}."))
-        else:
-            flat[name] = value
-    return flat
-
-
 def config_changes(saved: dict, current: dict) -> list[str]:
     """Dotted keys whose values differ between two plain configs."""
-    a, b = _flatten(saved), _flatten(current)
-    return sorted(key for key in set(a) | set(b) if a.get(key) != b.get(key))
+    return [key for key, _, _ in identity.differences(saved, current)]
 
 
-def _with_defaults(saved: dict) -> dict:
+def _with_defaults(saved: dict, last: Path) -> dict:
     """A saved config with the fields added since at their defaults (a run made before a field
-    existed resumes as if it had the default), as far as it still parses."""
-    try:
-        return config_to_dict(config_from_dict(saved))
-    except UserError:
-        return saved
+    existed resumes as if it had the default). UserError naming the checkpoint when the saved
+    config does not load with this version."""
+    return config_to_dict(config_from_dict(saved, f"--resume: the config saved in {last}"))
 
 
 def _unwrap(model: torch.nn.Module) -> network.MonoGlass3D:
@@ -147,12 +124,13 @@ class Trainer:
             raise checkpoints.CheckpointError(f"nothing to resume: {last} does not exist")
         payload = checkpoints.load(last)
         checkpoints.check_compatible(payload, last, self.config.model.variant, self.model_config, self.origin)
-        changed = [key for key in config_changes(_with_defaults(payload["train_config"]), config_to_dict(self.config))
-                   if not any(fnmatch.fnmatchcase(key, allowed) or fnmatch.fnmatchcase(key, allowed + ".*")
-                              for allowed in RESUMABLE_CHANGES)]
+        saved = _with_defaults(payload["train_config"], last)
+        changed = [key for key in config_changes(saved, config_to_dict(self.config))
+                   if not identity.may_change_on_resume(TrainConfig, key)]
         if changed:
+            allowed = ", ".join(identity.resumable_keys(TrainConfig))
             raise UserError(f"--resume: {self.origin} differs from the run's saved config in {', '.join(changed)} "
-                            f"(only {', '.join(RESUMABLE_CHANGES)} may change)")
+                            f"(only {allowed} may change)")
         return payload
 
     def _check_validation_keys(self) -> None:

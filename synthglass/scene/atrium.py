@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.config import FamilyConfig
+from synthglass.family_config import FamilyConfig
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import GlassElement, Wall, WallSlots, room_walls, split_wall, window_band

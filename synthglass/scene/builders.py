@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from synthglass.config import FamilyConfig
+from synthglass.family_config import FamilyConfig
 from synthglass.scene import atrium, corridor, curtain_wall, glass_boxes, layered, shopfront, skylight, stair
 from synthglass.scene.room import build_elements, room_walls
 from synthglass.scene.site import finish_scene, room_shell, room_site, start_scene

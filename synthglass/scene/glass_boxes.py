@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.config import Choice, FamilyConfig, MeetingRoomConfig
+from synthglass.family_config import Choice, FamilyConfig, MeetingRoomConfig
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.materials import Palette

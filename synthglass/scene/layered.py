@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.config import Choice, FamilyConfig, LayeredConfig
+from synthglass.family_config import Choice, FamilyConfig, LayeredConfig
 from synthglass.scene.furniture import boxes_overlap
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.materials import Palette

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.config import FamilyConfig
+from synthglass.family_config import FamilyConfig
 from synthglass.scene.exterior import tree
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.materials import Palette

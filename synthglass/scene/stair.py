@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.config import FamilyConfig, StairConfig
+from synthglass.family_config import FamilyConfig, StairConfig
 from synthglass.scene.atrium import balustrade
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea

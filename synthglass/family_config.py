@@ -5,7 +5,7 @@ A family file names itself (`family`) and its builder (`builder`, a name in BUIL
 dataclasses below: the sections every builder reads (COMMON_SECTIONS: camera, panes, lighting,
 materials, furniture, exterior, randomize, sensor) and the builder's layout sections
 (BUILDER_SECTIONS, e.g. `room` or `corridor`); a section the builder does not read is an error.
-Every field carries a docstring (`field.metadata["doc"]`, see `field_docs`), its allowed bounds or
+Every field is a `typed_config.setting`: a docstring (see `field_docs`), its allowed bounds or
 options, and a default, so a family file lists only what differs. In YAML, a random quantity is a
 `[lo, hi]` list (a scalar means fixed), a categorical choice is an `{option: weight}` map (a single
 option name means that option always), probabilities are numbers in [0, 1]. A `builder: mix`
@@ -18,30 +18,45 @@ FamilyConfig each); existing files stay valid because every field has a default.
 Ablations: `with_knob_off(config, knob)` for a knob in KNOBS switches one randomisation off (in
 every member of a mix); `config_to_dict` of the result is the derived family file to render.
 
-Loading uses `yaml.safe_load`; every problem is a `UserError` whose one-line message names the
-file, the key path (e.g. `camera.height_handheld_m`), the value and what is allowed.
+Loading uses `yaml.safe_load`; `load_family(path, overrides)` applies `--set key=value` overrides
+after the file (`family_with_changes` a nested mapping of them). Every problem is a `UserError`
+whose one-line message names the file (or the override), the key path (e.g.
+`camera.height_handheld_m`), the value and what is allowed.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
 import re
-import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from synthglass.errors import UserError
+from synthglass.typed_config import (
+    ConfigError,
+    apply_override,
+    apply_overrides,
+    check_bounds,
+    dotted_overrides,
+    load_yaml,
+    number,
+    parse_dataclass,
+    parse_value,
+    section,
+    setting,
+    show,
+    to_plain,
+)
+from synthglass import typed_config
 
 __all__ = [
     "BUILDER_NAMES", "BUILDER_SECTIONS", "Choice", "FamilyConfig", "IntRange", "KNOBS", "MixMember",
-    "Range", "builder_sections", "config_from_dict", "config_sha256", "config_to_dict", "field_docs",
-    "documented_yaml", "fixed_camera", "load_family", "with_knob_off",
+    "Range", "builder_sections", "config_from_dict", "config_to_dict", "documented_yaml",
+    "family_with_changes", "field_docs", "fixed_camera", "load_family", "with_knob_off",
 ]
 
 # ----------------------------------------------------------------------------- value types
@@ -60,6 +75,11 @@ class Range:
     def to_yaml(self):
         return self.lo if self.lo == self.hi else [self.lo, self.hi]
 
+    @classmethod
+    def from_config(cls, key: str, value, metadata) -> "Range":
+        """`[lo, hi]` or one number (fixed), within the field's bounds."""
+        return _parse_range(cls, key, value, metadata, integer=False)
+
 
 @dataclass(frozen=True)
 class IntRange:
@@ -73,6 +93,25 @@ class IntRange:
 
     def to_yaml(self):
         return self.lo if self.lo == self.hi else [self.lo, self.hi]
+
+    @classmethod
+    def from_config(cls, key: str, value, metadata) -> "IntRange":
+        """`[lo, hi]` or one integer (fixed), within the field's bounds."""
+        return _parse_range(cls, key, value, metadata, integer=True)
+
+
+def _parse_range(cls, key: str, value, metadata, integer: bool):
+    lo, hi = metadata.get("bounds", (None, None))
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ConfigError(key, f"{key} = {show(value)}: expected [lo, hi] (two numbers) or one number")
+        first, second = (number(key, item, integer) for item in value)
+    else:
+        first = second = number(key, value, integer)
+    if first > second:
+        raise ConfigError(key, f"{key} = {show(value)}: lo is greater than hi")
+    check_bounds(key, value, (first, second), lo, hi)
+    return cls(first, second)
 
 
 @dataclass(frozen=True)
@@ -98,18 +137,35 @@ class Choice:
     def to_yaml(self) -> dict:
         return dict(self.weights)
 
-
-def knob(default, doc: str, lo=None, hi=None, options=None):
-    """A config field: default, docstring, allowed bounds (numbers, ranges) or options (choices)."""
-    return field(default=default, metadata={"doc": doc, "bounds": (lo, hi), "options": options})
-
-
-def section(cls, doc: str):
-    return field(default_factory=cls, metadata={"doc": doc})
+    @classmethod
+    def from_config(cls, key: str, value, metadata) -> "Choice":
+        """An `{option: weight}` map over the field's options, or one option name (always)."""
+        options = metadata["options"]
+        if isinstance(value, str):
+            value = {value: 1.0}
+        if not isinstance(value, dict) or not value:
+            raise ConfigError(
+                key, f"{key} = {show(value)}: expected an {{option: weight}} map over {list(options)}"
+            )
+        pairs = []
+        for option, weight in value.items():
+            if option not in options:
+                raise ConfigError(
+                    f"{key}.{option}", f"{key}.{option} = {show(weight)}: unknown option {option!r}, "
+                    f"allowed {list(options)}"
+                )
+            weight = number(f"{key}.{option}", weight, integer=False)
+            check_bounds(f"{key}.{option}", weight, (weight,), 0.0, None)
+            pairs.append((str(option), weight))
+        if sum(weight for _, weight in pairs) <= 0:
+            raise ConfigError(key, f"{key} = {show(value)}: at least one weight must be positive")
+        # The schema's option order, not the file's, so that re-sorted YAML samples the same way.
+        pairs.sort(key=lambda pair: list(options).index(pair[0]))
+        return cls(tuple(pairs))
 
 
 def _probability(default: float, doc: str):
-    return knob(default, doc + " (probability in [0, 1])", 0.0, 1.0)
+    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0)
 
 
 # The real camera: 1280 px of 4.8 um behind a 6 mm lens, fx = 1250 px (CONVENTIONS.md).
@@ -136,40 +192,40 @@ BUILDER_SECTIONS = {
 class CameraConfig:
     """Where the camera stands and looks; re-drawn until glass is in view (bounded attempts)."""
 
-    fov_x_deg: Range = knob(
+    fov_x_deg: Range = setting(
         Range(REAL_FOV_X_DEG, REAL_FOV_X_DEG),
         "horizontal field of view in degrees; fixed at the real camera's (fx 1250 px at 1280 px) "
         "because the network has no intrinsics input; a [lo, hi] range randomises focal length",
         10.0, 150.0)
-    aspect_ratio: float = knob(
+    aspect_ratio: float = setting(
         REAL_ASPECT, "image width / height the visibility check assumes (the real 1280 x 1024 sensor)",
         0.2, 5.0)
-    height_mode: Choice = knob(
+    height_mode: Choice = setting(
         Choice.of(handheld=0.5, robot=0.5), "camera height band: handheld or robot-mounted",
         options=("handheld", "robot"))
-    height_handheld_m: Range = knob(Range(1.2, 1.8), "camera height above the floor, handheld", 0.05, 5.0)
-    height_robot_m: Range = knob(Range(0.4, 0.8), "camera height above the floor, robot-mounted", 0.05, 5.0)
-    distance_to_glass_m: Range = knob(
+    height_handheld_m: Range = setting(Range(1.2, 1.8), "camera height above the floor, handheld", 0.05, 5.0)
+    height_robot_m: Range = setting(Range(0.4, 0.8), "camera height above the floor, robot-mounted", 0.05, 5.0)
+    distance_to_glass_m: Range = setting(
         Range(0.4, 6.0), "perpendicular distance from the camera to the plane of the aimed glass",
         0.05, 100.0)
-    oblique_angle_deg: Range = knob(
+    oblique_angle_deg: Range = setting(
         Range(-55.0, 55.0), "horizontal angle between the aimed glass's normal and the line from the "
         "camera to the aim point (0 = square on)", -85.0, 85.0)
-    yaw_jitter_deg: Range = knob(
+    yaw_jitter_deg: Range = setting(
         Range(-15.0, 15.0), "horizontal turn of the optical axis away from the aim point", -90.0, 90.0)
-    pitch_handheld_deg: Range = knob(
+    pitch_handheld_deg: Range = setting(
         Range(-20.0, 15.0), "elevation of the optical axis above horizontal, handheld", -89.0, 89.0)
-    pitch_robot_deg: Range = knob(
+    pitch_robot_deg: Range = setting(
         Range(-5.0, 25.0), "elevation of the optical axis above horizontal, robot-mounted", -89.0, 89.0)
-    roll_deg: Range = knob(Range(-3.0, 3.0), "rotation about the optical axis", -90.0, 90.0)
-    aim_extent: Range = knob(
+    roll_deg: Range = setting(Range(-3.0, 3.0), "rotation about the optical axis", -90.0, 90.0)
+    aim_extent: Range = setting(
         Range(0.0, 0.8), "how far from the centre of the aimed glass the aim point lies, as a fraction "
         "of its half width and half height (a multi-plane view's point on the second plane: from that "
         "pane's point nearest to the aim point)", 0.0, 1.0)
     along_glass_probability: float = _probability(
         0.0, "the optical axis runs along the aimed glass's plane (down a corridor, along a facade) "
         "instead of towards the aim point")
-    min_glass_fraction: float = knob(
+    min_glass_fraction: float = setting(
         0.03, "least fraction of the image that glass (ignoring occluders) must cover", 0.0, 1.0)
     multi_plane_probability: float = _probability(
         0.6, "the view must show several glass planes (corner, oblique and along-the-wall views): "
@@ -177,26 +233,26 @@ class CameraConfig:
         "camera steps back from a chord between the aim point and a point on a pane of another plane "
         "so that both are in view (under ceiling glass it turns towards that pane instead); demanded "
         "only where the scene has several planes, and of the first multi_plane_attempts draws")
-    multi_plane_min: IntRange = knob(
+    multi_plane_min: IntRange = setting(
         IntRange(2, 3), "distinct glass planes a view that must show several shows at least (one fewer "
         "after each equal share of multi_plane_attempts, down to 2; never more than the scene has)",
         2, 50)
-    second_aim_weight: Range = knob(
+    second_aim_weight: Range = setting(
         Range(0.3, 0.7), "how far the optical axis of such a view under ceiling glass turns from the "
         "aim point towards the other plane's pane (0: not at all, 1: straight at it)", 0.0, 1.0)
-    multi_plane_attempts: int = knob(
+    multi_plane_attempts: int = setting(
         40, "camera draws that demand several planes; later draws accept a view of one plane",
         0, 100000)
-    max_attempts: int = knob(64, "camera draws before falling back to a square-on view", 1, 100000)
+    max_attempts: int = setting(64, "camera draws before falling back to a square-on view", 1, 100000)
 
 
 @dataclass(frozen=True)
 class RoomConfig:
     """The room shell: an axis-aligned box, x in [0, width], z in [0, depth], y in [0, height]."""
 
-    width_m: Range = knob(Range(4.0, 10.0), "room extent along x", 2.0, 200.0)
-    depth_m: Range = knob(Range(4.0, 12.0), "room extent along z", 2.0, 200.0)
-    height_m: Range = knob(Range(2.5, 3.6), "floor to ceiling", 2.0, 50.0)
+    width_m: Range = setting(Range(4.0, 10.0), "room extent along x", 2.0, 200.0)
+    depth_m: Range = setting(Range(4.0, 12.0), "room extent along z", 2.0, 200.0)
+    height_m: Range = setting(Range(2.5, 3.6), "floor to ceiling", 2.0, 50.0)
 
     def sample(self, rng) -> tuple[float, float, float]:
         """(width, depth, height) of one room, drawn in that order from `rng`."""
@@ -207,127 +263,127 @@ class RoomConfig:
 class PanesConfig:
     """Glass: how many panes and in which elements (window bands, doors, partitions)."""
 
-    count: IntRange = knob(IntRange(1, 10), "glass panes in the scene", 1, 100)
-    elements: Choice = knob(
+    count: IntRange = setting(IntRange(1, 10), "glass panes in the scene", 1, 100)
+    elements: Choice = setting(
         Choice.of(window_band=0.45, door=0.2, partition=0.35),
         "kinds of glass element, drawn until the pane count is used up: window_band (a row of "
         "windows separated by mullions in an outer wall), door (glass door leaves in an outer wall), "
         "partition (a floor-to-ceiling glass wall across the room; at most one)",
         options=("window_band", "door", "partition"))
-    window_panes: IntRange = knob(IntRange(1, 5), "panes side by side in one window band", 1, 50)
-    window_pane_width_m: Range = knob(Range(0.6, 1.6), "width of one window pane", 0.1, 20.0)
+    window_panes: IntRange = setting(IntRange(1, 5), "panes side by side in one window band", 1, 50)
+    window_pane_width_m: Range = setting(Range(0.6, 1.6), "width of one window pane", 0.1, 20.0)
     window_full_height_probability: float = _probability(
         0.25, "a window band runs from floor to ceiling")
-    window_sill_m: Range = knob(Range(0.3, 1.0), "height of a window opening above the floor", 0.0, 20.0)
-    window_height_m: Range = knob(
+    window_sill_m: Range = setting(Range(0.3, 1.0), "height of a window opening above the floor", 0.0, 20.0)
+    window_height_m: Range = setting(
         Range(1.0, 2.2), "height of a window opening (clipped to fit below the ceiling)", 0.2, 50.0)
     window_transom_probability: float = _probability(
         0.2, "a tall window band is split by a transom into an upper and a lower row (coplanar)")
-    door_leaves: IntRange = knob(IntRange(1, 2), "leaves of a glass door", 1, 2)
-    door_width_m: Range = knob(Range(0.8, 1.1), "width of one door leaf", 0.3, 5.0)
-    door_height_m: Range = knob(
+    door_leaves: IntRange = setting(IntRange(1, 2), "leaves of a glass door", 1, 2)
+    door_width_m: Range = setting(Range(0.8, 1.1), "width of one door leaf", 0.3, 5.0)
+    door_height_m: Range = setting(
         Range(2.0, 2.4), "height of a door leaf (clipped below the ceiling)", 1.0, 10.0)
-    partition_panes: IntRange = knob(IntRange(2, 6), "panes side by side in a partition", 1, 50)
-    partition_pane_width_m: Range = knob(Range(0.8, 1.6), "width of one partition pane", 0.2, 20.0)
+    partition_panes: IntRange = setting(IntRange(2, 6), "panes side by side in a partition", 1, 50)
+    partition_pane_width_m: Range = setting(Range(0.8, 1.6), "width of one partition pane", 0.2, 20.0)
     partition_frameless_probability: float = _probability(
         0.3, "partition panes are butt-jointed without mullions")
     partition_base_probability: float = _probability(
         0.25, "a partition stands on a solid base instead of reaching the floor")
-    partition_base_height_m: Range = knob(Range(0.8, 1.1), "height of a partition's solid base", 0.1, 5.0)
+    partition_base_height_m: Range = setting(Range(0.8, 1.1), "height of a partition's solid base", 0.1, 5.0)
     partition_door_probability: float = _probability(
         0.3, "one partition pane is a door leaf (only without a base)")
-    frame_width_m: Range = knob(Range(0.04, 0.1), "face width of frames around glass", 0.005, 1.0)
-    mullion_width_m: Range = knob(Range(0.04, 0.1), "face width of mullions between panes", 0.005, 1.0)
-    frame_depth_m: Range = knob(Range(0.06, 0.15), "depth of frames and mullions across the glass", 0.01, 1.0)
-    thickness_m: Range = knob(Range(0.0, 0.0), "glass thickness; 0 = thin sheet", 0.0, 0.1)
-    ior: Range = knob(Range(1.45, 1.55), "index of refraction of the glass", 1.0, 3.0)
-    tint_strength: Range = knob(
+    frame_width_m: Range = setting(Range(0.04, 0.1), "face width of frames around glass", 0.005, 1.0)
+    mullion_width_m: Range = setting(Range(0.04, 0.1), "face width of mullions between panes", 0.005, 1.0)
+    frame_depth_m: Range = setting(Range(0.06, 0.15), "depth of frames and mullions across the glass", 0.01, 1.0)
+    thickness_m: Range = setting(Range(0.0, 0.0), "glass thickness; 0 = thin sheet", 0.0, 0.1)
+    ior: Range = setting(Range(1.45, 1.55), "index of refraction of the glass", 1.0, 3.0)
+    tint_strength: Range = setting(
         Range(0.0, 0.08), "how far the transmittance departs from white towards green/blue", 0.0, 1.0)
-    roughness: Range = knob(Range(0.0, 0.0), "glass surface roughness; 0 = clear", 0.0, 1.0)
+    roughness: Range = setting(Range(0.0, 0.0), "glass surface roughness; 0 = clear", 0.0, 1.0)
     slab_probability: float = _probability(
         1.0, "an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, "
         "else a thin sheet")
-    tint_color: Choice = knob(
+    tint_color: Choice = setting(
         Choice.of(float_glass=1.0), "hue of the tint: float_glass (green to blue-grey), grey or bronze",
         options=("float_glass", "grey", "bronze"))
     coated_probability: float = _probability(
         0.0, "an element's glass has a reflective (solar-control) coating")
-    coated_reflectance: Range = knob(
+    coated_reflectance: Range = setting(
         Range(0.1, 0.3), "reflectance at normal incidence of each face of coated glass (plain glass: "
         "0.04), rendered as the index of refraction with that Fresnel reflectance", 0.01, 0.8)
-    frame_profile: Choice = knob(
+    frame_profile: Choice = setting(
         Choice.of(box=1.0), "cross-section of frames and mullions: box (a rectangular bar), beaded "
         "(a bar plus glazing beads lapping over the glass edge on both faces), patch (frameless "
         "glass held by small plates at its corners; used where an element allows it)",
         options=("box", "beaded", "patch"))
-    bead_width_m: Range = knob(Range(0.01, 0.025), "how far a glazing bead laps over the glass", 0.002, 0.2)
+    bead_width_m: Range = setting(Range(0.01, 0.025), "how far a glazing bead laps over the glass", 0.002, 0.2)
     frosted_band_probability: float = _probability(
         0.0, "a vertical pane carries a frosted band across its width (a separate coplanar pane of "
         "rough glass: same plane, own pane id)")
-    frosted_band_center_m: Range = knob(
+    frosted_band_center_m: Range = setting(
         Range(0.9, 1.6), "height of a frosted band's centre above the floor", 0.0, 20.0)
-    frosted_band_height_m: Range = knob(Range(0.08, 0.5), "height of a frosted band", 0.01, 5.0)
-    frosted_roughness: Range = knob(Range(0.15, 0.5), "roughness of frosted glass", 0.01, 1.0)
+    frosted_band_height_m: Range = setting(Range(0.08, 0.5), "height of a frosted band", 0.01, 5.0)
+    frosted_roughness: Range = setting(Range(0.15, 0.5), "roughness of frosted glass", 0.01, 1.0)
     dirt_probability: float = _probability(
         0.0, "a pane is dirty or smudged: a slight uniform roughness (rough glass passes no direct "
         "sunlight in the renderer: keep it rare on sunlit windows)")
-    dirt_roughness: Range = knob(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
+    dirt_roughness: Range = setting(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
     sticker_probability: float = _probability(
         0.0, "a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass)")
-    sticker_count: IntRange = knob(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
-    sticker_size_m: Range = knob(Range(0.05, 0.35), "side of a sticker", 0.01, 2.0)
+    sticker_count: IntRange = setting(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
+    sticker_size_m: Range = setting(Range(0.05, 0.35), "side of a sticker", 0.01, 2.0)
 
 
 @dataclass(frozen=True)
 class LightingConfig:
     """Day (sky and sun through windows) or night (ceiling area lights), and the exposure."""
 
-    mode: Choice = knob(Choice.of(day=0.6, night=0.4), "lighting condition: day (sun and sky), "
+    mode: Choice = setting(Choice.of(day=0.6, night=0.4), "lighting condition: day (sun and sky), "
                         "overcast (a bright grey sky, no sun) or night (interior and street lights)",
                         options=("day", "overcast", "night"))
-    sky_radiance: Range = knob(Range(0.5, 2.0), "day sky radiance at the horizon", 0.0, 1000.0)
-    night_sky_radiance: Range = knob(Range(0.0, 0.03), "night sky radiance", 0.0, 1000.0)
-    overcast_sky_radiance: Range = knob(
+    sky_radiance: Range = setting(Range(0.5, 2.0), "day sky radiance at the horizon", 0.0, 1000.0)
+    night_sky_radiance: Range = setting(Range(0.0, 0.03), "night sky radiance", 0.0, 1000.0)
+    overcast_sky_radiance: Range = setting(
         Range(0.8, 3.0), "overcast sky radiance at the horizon (the zenith is brighter)", 0.0, 1000.0)
-    sun_irradiance: Range = knob(Range(3.0, 10.0), "sun irradiance (day)", 0.0, 10000.0)
-    sun_elevation_deg: Range = knob(Range(10.0, 65.0), "sun elevation above the horizon", 0.0, 90.0)
+    sun_irradiance: Range = setting(Range(3.0, 10.0), "sun irradiance (day)", 0.0, 10000.0)
+    sun_elevation_deg: Range = setting(Range(10.0, 65.0), "sun elevation above the horizon", 0.0, 90.0)
     sun_through_window_probability: float = _probability(
         0.7, "the sun's azimuth is chosen so that it shines in through an outer glass element")
-    ceiling_light_radiance: Range = knob(Range(5.0, 20.0), "radiance of a ceiling panel", 0.0, 10000.0)
-    ceiling_light_size_m: Range = knob(Range(0.3, 0.8), "side of a square ceiling panel", 0.05, 5.0)
-    ceiling_light_spacing_m: Range = knob(Range(1.8, 3.2), "distance between ceiling panels", 0.3, 50.0)
-    color_temperature_k: Range = knob(Range(2700.0, 6500.0), "colour temperature of the ceiling lights",
+    ceiling_light_radiance: Range = setting(Range(5.0, 20.0), "radiance of a ceiling panel", 0.0, 10000.0)
+    ceiling_light_size_m: Range = setting(Range(0.3, 0.8), "side of a square ceiling panel", 0.05, 5.0)
+    ceiling_light_spacing_m: Range = setting(Range(1.8, 3.2), "distance between ceiling panels", 0.3, 50.0)
+    color_temperature_k: Range = setting(Range(2700.0, 6500.0), "colour temperature of the ceiling lights",
                                       1500.0, 12000.0)
     lights_on_by_day_probability: float = _probability(
         0.4, "the ceiling lights are on in daylight too (always when no glass looks outside)")
-    exposure_key: float = knob(
+    exposure_key: float = setting(
         0.18, "linear value the log-average image radiance is exposed to (scene.exposure_ev)", 0.01, 1.0)
-    exposure_jitter_ev: Range = knob(Range(-0.5, 0.5), "random stops added to the exposure", -10.0, 10.0)
+    exposure_jitter_ev: Range = setting(Range(-0.5, 0.5), "random stops added to the exposure", -10.0, 10.0)
 
 
 @dataclass(frozen=True)
 class MaterialsConfig:
     """Surface looks; `textures: false` gives plain colours everywhere."""
 
-    textures: bool = knob(True, "procedural numpy textures (false: plain colours)")
-    texture_px: int = knob(128, "side of each procedural texture in pixels", 8, 2048)
-    floor: Choice = knob(Choice.of(wood=0.35, tiles=0.25, carpet=0.2, concrete=0.2), "floor finish",
+    textures: bool = setting(True, "procedural numpy textures (false: plain colours)")
+    texture_px: int = setting(128, "side of each procedural texture in pixels", 8, 2048)
+    floor: Choice = setting(Choice.of(wood=0.35, tiles=0.25, carpet=0.2, concrete=0.2), "floor finish",
                          options=("wood", "tiles", "carpet", "concrete"))
-    walls: Choice = knob(Choice.of(plaster=0.5, paint=0.3, brick=0.2), "wall finish",
+    walls: Choice = setting(Choice.of(plaster=0.5, paint=0.3, brick=0.2), "wall finish",
                          options=("plaster", "paint", "brick"))
-    frames: Choice = knob(Choice.of(aluminium=0.4, white=0.3, black=0.2, wood=0.1),
+    frames: Choice = setting(Choice.of(aluminium=0.4, white=0.3, black=0.2, wood=0.1),
                           "frame finish: colour = a random painted colour",
                           options=("aluminium", "white", "black", "wood", "bronze", "grey", "colour"))
-    wall_albedo: Range = knob(Range(0.45, 0.85), "brightness of walls and ceiling", 0.0, 1.0)
+    wall_albedo: Range = setting(Range(0.45, 0.85), "brightness of walls and ceiling", 0.0, 1.0)
 
 
 @dataclass(frozen=True)
 class FurnitureConfig:
     """Boxes that stand in the room and can occlude glass."""
 
-    enabled: bool = knob(True, "place furniture")
-    count: IntRange = knob(IntRange(2, 10), "furniture items tried (fewer when the room is full)", 0, 200)
-    kinds: Choice = knob(
+    enabled: bool = setting(True, "place furniture")
+    count: IntRange = setting(IntRange(2, 10), "furniture items tried (fewer when the room is full)", 0, 200)
+    kinds: Choice = setting(
         Choice.of(table=0.25, chair=0.1, shelf=0.15, cabinet=0.2, person=0.15, plant=0.15),
         "kinds of furniture and distractors: bench, bin and car are street objects; crate is a "
         "people-sized box", options=("table", "chair", "shelf", "cabinet", "person", "plant", "bench",
@@ -339,17 +395,17 @@ class FurnitureConfig:
 class ExteriorConfig:
     """What windows look out on: ground, buildings, sky."""
 
-    enabled: bool = knob(True, "ground and buildings outside (false: only the sky)")
-    ground_below_floor_m: Range = knob(Range(0.05, 12.0), "height of the room's floor above the ground "
+    enabled: bool = setting(True, "ground and buildings outside (false: only the sky)")
+    ground_below_floor_m: Range = setting(Range(0.05, 12.0), "height of the room's floor above the ground "
                                        "outside (upper storeys)", 0.01, 500.0)
-    ground: Choice = knob(Choice.of(grass=0.4, asphalt=0.4, paving=0.2), "ground outside",
+    ground: Choice = setting(Choice.of(grass=0.4, asphalt=0.4, paving=0.2), "ground outside",
                           options=("grass", "asphalt", "paving"))
-    buildings: IntRange = knob(IntRange(3, 12), "buildings around the room", 0, 200)
-    building_distance_m: Range = knob(Range(10.0, 60.0), "distance of a building from the room", 1.0, 5000.0)
-    building_height_m: Range = knob(Range(6.0, 40.0), "building height", 1.0, 1000.0)
-    trees: IntRange = knob(IntRange(0, 0), "trees (a trunk and a crown of boxes) outside", 0, 200)
-    tree_distance_m: Range = knob(Range(4.0, 30.0), "distance of a tree from the building", 1.0, 5000.0)
-    tree_height_m: Range = knob(Range(4.0, 12.0), "tree height", 1.0, 100.0)
+    buildings: IntRange = setting(IntRange(3, 12), "buildings around the room", 0, 200)
+    building_distance_m: Range = setting(Range(10.0, 60.0), "distance of a building from the room", 1.0, 5000.0)
+    building_height_m: Range = setting(Range(6.0, 40.0), "building height", 1.0, 1000.0)
+    trees: IntRange = setting(IntRange(0, 0), "trees (a trunk and a crown of boxes) outside", 0, 200)
+    tree_distance_m: Range = setting(Range(4.0, 30.0), "distance of a tree from the building", 1.0, 5000.0)
+    tree_height_m: Range = setting(Range(4.0, 12.0), "tree height", 1.0, 100.0)
 
 
 @dataclass(frozen=True)
@@ -357,17 +413,17 @@ class RandomizeConfig:
     """Ablation knobs: each `false` replaces one kind of randomisation by a fixed, neutral choice,
     drawn from its own random stream, so that the rest of every scene stays the same."""
 
-    materials: bool = knob(
+    materials: bool = setting(
         True, "random materials and procedural textures (false: plain grey diffuse surfaces by role, "
         "materials.NEUTRAL_GREYS)")
-    lighting: bool = knob(
+    lighting: bool = setting(
         True, "random lighting and exposure (false: day, a clear sky of radiance 1, the sun at 45 deg "
         "elevation from a fixed azimuth, lamps of 4000 K on, exposure metered without jitter)")
-    exterior: bool = knob(
+    exterior: bool = setting(
         True, "scenery outside (false: no ground, buildings, trees or street furniture beyond the "
         "site itself, and a constant sky)")
-    distractors: bool = knob(True, "furniture, plants, people and street objects (false: none)")
-    camera: bool = knob(
+    distractors: bool = setting(True, "furniture, plants, people and street objects (false: none)")
+    camera: bool = setting(
         True, "random camera poses (false: config.fixed_camera: every range at its midpoint, aimed "
         "square on at a pane's centre from the most probable height band)")
 
@@ -376,17 +432,17 @@ class RandomizeConfig:
 class CorridorConfig:
     """A corridor along +z with rooms behind glass partitions on one or both sides."""
 
-    length_m: Range = knob(Range(10.0, 35.0), "corridor length", 4.0, 200.0)
-    width_m: Range = knob(Range(1.8, 3.2), "corridor width", 1.0, 20.0)
-    height_m: Range = knob(Range(2.6, 3.2), "floor to ceiling", 2.0, 20.0)
-    glazed_sides: IntRange = knob(IntRange(1, 2), "sides of the corridor with glazed rooms", 1, 2)
-    room_depth_m: Range = knob(Range(3.0, 5.5), "depth of a room behind the corridor wall", 1.5, 50.0)
-    bay_width_m: Range = knob(Range(2.5, 5.0), "width of one room along the corridor", 1.5, 50.0)
+    length_m: Range = setting(Range(10.0, 35.0), "corridor length", 4.0, 200.0)
+    width_m: Range = setting(Range(1.8, 3.2), "corridor width", 1.0, 20.0)
+    height_m: Range = setting(Range(2.6, 3.2), "floor to ceiling", 2.0, 20.0)
+    glazed_sides: IntRange = setting(IntRange(1, 2), "sides of the corridor with glazed rooms", 1, 2)
+    room_depth_m: Range = setting(Range(3.0, 5.5), "depth of a room behind the corridor wall", 1.5, 50.0)
+    bay_width_m: Range = setting(Range(2.5, 5.0), "width of one room along the corridor", 1.5, 50.0)
     glazed_bay_probability: float = _probability(0.8, "a room's corridor wall is glazed")
     setback_probability: float = _probability(
         0.0, "a glazed room front stands back from the corridor's wall line (a niche: its own plane, "
         "parallel to its neighbours')")
-    setback_m: Range = knob(Range(0.15, 0.6), "how far a set-back room front stands behind the wall line",
+    setback_m: Range = setting(Range(0.15, 0.6), "how far a set-back room front stands behind the wall line",
                             0.01, 5.0)
     end_doors_probability: float = _probability(0.6, "glass doors close the corridor's far end")
     window_probability: float = _probability(0.5, "a room has a window in its outer wall")
@@ -396,14 +452,14 @@ class CorridorConfig:
 class ShopfrontConfig:
     """A shop or cafe front in a street: facade, shop windows, glass door, the shop behind."""
 
-    shop_width_m: Range = knob(Range(5.0, 12.0), "width of the shop front", 2.0, 100.0)
-    shop_depth_m: Range = knob(Range(4.0, 10.0), "depth of the shop behind its front", 2.0, 100.0)
-    shop_height_m: Range = knob(Range(3.0, 4.5), "floor to ceiling inside the shop", 2.0, 20.0)
-    storeys_above: IntRange = knob(IntRange(0, 4), "storeys of facade above the shop", 0, 50)
-    sidewalk_m: Range = knob(Range(2.5, 6.0), "sidewalk width in front of the facade", 1.0, 50.0)
-    street_width_m: Range = knob(Range(8.0, 20.0), "distance from the facade to the buildings opposite",
+    shop_width_m: Range = setting(Range(5.0, 12.0), "width of the shop front", 2.0, 100.0)
+    shop_depth_m: Range = setting(Range(4.0, 10.0), "depth of the shop behind its front", 2.0, 100.0)
+    shop_height_m: Range = setting(Range(3.0, 4.5), "floor to ceiling inside the shop", 2.0, 20.0)
+    storeys_above: IntRange = setting(IntRange(0, 4), "storeys of facade above the shop", 0, 50)
+    sidewalk_m: Range = setting(Range(2.5, 6.0), "sidewalk width in front of the facade", 1.0, 50.0)
+    street_width_m: Range = setting(Range(8.0, 20.0), "distance from the facade to the buildings opposite",
                                  3.0, 200.0)
-    window_columns: IntRange = knob(IntRange(1, 4), "shop-window panes beside the door", 1, 20)
+    window_columns: IntRange = setting(IntRange(1, 4), "shop-window panes beside the door", 1, 20)
     double_door_probability: float = _probability(0.5, "the entrance has two door leaves")
     transom_probability: float = _probability(0.4, "a row of transom lights runs above the shop windows")
     awning_probability: float = _probability(0.3, "an awning (a box) shades the front")
@@ -417,15 +473,15 @@ class ShopfrontConfig:
 class AtriumConfig:
     """A library or atrium hall: levels of walkways around a central void, glass balustrades."""
 
-    levels: IntRange = knob(IntRange(2, 4), "storeys, the ground floor included", 2, 20)
-    level_height_m: Range = knob(Range(3.4, 4.5), "floor to floor", 2.5, 20.0)
-    hall_width_m: Range = knob(Range(14.0, 26.0), "hall extent along x", 6.0, 200.0)
-    hall_depth_m: Range = knob(Range(14.0, 26.0), "hall extent along z", 6.0, 200.0)
-    void_fraction: Range = knob(Range(0.35, 0.6), "void size as a fraction of the hall's width and depth",
+    levels: IntRange = setting(IntRange(2, 4), "storeys, the ground floor included", 2, 20)
+    level_height_m: Range = setting(Range(3.4, 4.5), "floor to floor", 2.5, 20.0)
+    hall_width_m: Range = setting(Range(14.0, 26.0), "hall extent along x", 6.0, 200.0)
+    hall_depth_m: Range = setting(Range(14.0, 26.0), "hall extent along z", 6.0, 200.0)
+    void_fraction: Range = setting(Range(0.35, 0.6), "void size as a fraction of the hall's width and depth",
                                 0.1, 0.9)
-    slab_thickness_m: Range = knob(Range(0.25, 0.4), "thickness of the walkway slabs", 0.05, 2.0)
-    balustrade_height_m: Range = knob(Range(0.95, 1.15), "height of the glass balustrades", 0.3, 3.0)
-    balustrade_pane_width_m: Range = knob(Range(0.9, 1.6), "width of one balustrade pane", 0.2, 10.0)
+    slab_thickness_m: Range = setting(Range(0.25, 0.4), "thickness of the walkway slabs", 0.05, 2.0)
+    balustrade_height_m: Range = setting(Range(0.95, 1.15), "height of the glass balustrades", 0.3, 3.0)
+    balustrade_pane_width_m: Range = setting(Range(0.9, 1.6), "width of one balustrade pane", 0.2, 10.0)
     handrail_probability: float = _probability(0.7, "the balustrades carry a handrail on top")
     roof_glazing_probability: float = _probability(0.35, "a glass roof covers the void")
     window_probability: float = _probability(0.5, "the ground floor's outer walls have windows")
@@ -435,34 +491,34 @@ class AtriumConfig:
 class StairConfig:
     """An escalator or staircase between two levels with glass balustrades along the incline."""
 
-    kind: Choice = knob(Choice.of(escalator=0.5, staircase=0.5), "what climbs between the levels",
+    kind: Choice = setting(Choice.of(escalator=0.5, staircase=0.5), "what climbs between the levels",
                         options=("escalator", "staircase"))
-    rise_m: Range = knob(Range(3.6, 5.5), "height of the upper level above the lower", 2.4, 30.0)
-    incline_deg: Range = knob(Range(27.0, 35.0), "slope of the incline", 15.0, 50.0)
-    width_m: Range = knob(Range(1.0, 1.8), "width between the balustrades", 0.5, 5.0)
+    rise_m: Range = setting(Range(3.6, 5.5), "height of the upper level above the lower", 2.4, 30.0)
+    incline_deg: Range = setting(Range(27.0, 35.0), "slope of the incline", 15.0, 50.0)
+    width_m: Range = setting(Range(1.0, 1.8), "width between the balustrades", 0.5, 5.0)
     pair_probability: float = _probability(0.5, "two runs side by side (up and down)")
-    tilt_deg: Range = knob(Range(0.0, 12.0), "outward lean of the balustrade glass from vertical", 0.0, 45.0)
-    balustrade_height_m: Range = knob(Range(0.9, 1.1), "height of the glass above the steps", 0.3, 3.0)
-    pane_length_m: Range = knob(Range(1.0, 2.0), "length of one balustrade pane along the incline",
+    tilt_deg: Range = setting(Range(0.0, 12.0), "outward lean of the balustrade glass from vertical", 0.0, 45.0)
+    balustrade_height_m: Range = setting(Range(0.9, 1.1), "height of the glass above the steps", 0.3, 3.0)
+    pane_length_m: Range = setting(Range(1.0, 2.0), "length of one balustrade pane along the incline",
                                 0.2, 10.0)
-    hall_width_m: Range = knob(Range(12.0, 22.0), "hall extent across the runs (x)", 6.0, 200.0)
-    hall_depth_m: Range = knob(Range(18.0, 30.0), "hall extent along the runs (z)", 8.0, 200.0)
-    upper_height_m: Range = knob(Range(3.0, 4.0), "floor to ceiling on the upper level", 2.0, 20.0)
+    hall_width_m: Range = setting(Range(12.0, 22.0), "hall extent across the runs (x)", 6.0, 200.0)
+    hall_depth_m: Range = setting(Range(18.0, 30.0), "hall extent along the runs (z)", 8.0, 200.0)
+    upper_height_m: Range = setting(Range(3.0, 4.0), "floor to ceiling on the upper level", 2.0, 20.0)
 
 
 @dataclass(frozen=True)
 class CurtainWallConfig:
     """A room behind a curtain wall of vertical facets turned by small angles (multi-angle glass)."""
 
-    facets: IntRange = knob(IntRange(3, 9), "facets side by side", 2, 60)
-    facet_width_m: Range = knob(Range(1.2, 2.4), "width of one facet", 0.3, 20.0)
-    facet_angle_deg: Range = knob(Range(2.0, 15.0), "angle between neighbouring facets", 0.5, 45.0)
-    layout: Choice = knob(Choice.of(arc=0.6, zigzag=0.4),
+    facets: IntRange = setting(IntRange(3, 9), "facets side by side", 2, 60)
+    facet_width_m: Range = setting(Range(1.2, 2.4), "width of one facet", 0.3, 20.0)
+    facet_angle_deg: Range = setting(Range(2.0, 15.0), "angle between neighbouring facets", 0.5, 45.0)
+    layout: Choice = setting(Choice.of(arc=0.6, zigzag=0.4),
                           "arc: every joint turns the same way; zigzag: joints alternate",
                           options=("arc", "zigzag"))
-    rows: IntRange = knob(IntRange(1, 3), "panes above each other in a facet (coplanar)", 1, 20)
-    room_depth_m: Range = knob(Range(6.0, 14.0), "depth of the room behind the wall", 2.0, 200.0)
-    height_m: Range = knob(Range(3.0, 5.5), "floor to ceiling", 2.0, 50.0)
+    rows: IntRange = setting(IntRange(1, 3), "panes above each other in a facet (coplanar)", 1, 20)
+    room_depth_m: Range = setting(Range(6.0, 14.0), "depth of the room behind the wall", 2.0, 200.0)
+    height_m: Range = setting(Range(3.0, 5.5), "floor to ceiling", 2.0, 50.0)
     camera_outside_probability: float = _probability(
         0.35, "the camera stands outside, in front of the facade (else in the room)")
 
@@ -471,10 +527,10 @@ class CurtainWallConfig:
 class MeetingRoomConfig:
     """Glass boxes (meeting rooms) standing in an open-plan room: perpendicular glass walls."""
 
-    boxes: IntRange = knob(IntRange(1, 2), "glass boxes in the room", 1, 10)
-    box_width_m: Range = knob(Range(2.5, 5.0), "box extent along x", 1.0, 50.0)
-    box_depth_m: Range = knob(Range(2.5, 4.5), "box extent along z", 1.0, 50.0)
-    glass_sides: IntRange = knob(IntRange(2, 4), "glazed sides of a box (the others are solid)", 1, 4)
+    boxes: IntRange = setting(IntRange(1, 2), "glass boxes in the room", 1, 10)
+    box_width_m: Range = setting(Range(2.5, 5.0), "box extent along x", 1.0, 50.0)
+    box_depth_m: Range = setting(Range(2.5, 4.5), "box extent along z", 1.0, 50.0)
+    glass_sides: IntRange = setting(IntRange(2, 4), "glazed sides of a box (the others are solid)", 1, 4)
     corner_post_probability: float = _probability(
         0.5, "glass sides meet at a corner post (else butt-jointed glass)")
     own_ceiling_probability: float = _probability(
@@ -485,14 +541,14 @@ class MeetingRoomConfig:
 class LayeredConfig:
     """Glass behind glass: parallel partitions with doors, display cases."""
 
-    layers: IntRange = knob(IntRange(2, 3), "parallel glazed partitions across the room", 0, 6)
-    layer_gap_m: Range = knob(Range(0.8, 3.5), "distance between neighbouring partitions", 0.2, 50.0)
-    display_cases: IntRange = knob(IntRange(0, 2), "glass display cases on plinths", 0, 20)
-    case_width_m: Range = knob(Range(0.6, 1.6), "display case width", 0.1, 10.0)
-    case_depth_m: Range = knob(Range(0.4, 0.8), "display case depth", 0.1, 10.0)
-    case_height_m: Range = knob(Range(0.4, 1.0), "height of a case's glass", 0.1, 5.0)
-    plinth_height_m: Range = knob(Range(0.6, 1.0), "height of a case's plinth", 0.05, 3.0)
-    case_thickness_m: Range = knob(Range(0.006, 0.012), "glass thickness of a case (closed slabs)",
+    layers: IntRange = setting(IntRange(2, 3), "parallel glazed partitions across the room", 0, 6)
+    layer_gap_m: Range = setting(Range(0.8, 3.5), "distance between neighbouring partitions", 0.2, 50.0)
+    display_cases: IntRange = setting(IntRange(0, 2), "glass display cases on plinths", 0, 20)
+    case_width_m: Range = setting(Range(0.6, 1.6), "display case width", 0.1, 10.0)
+    case_depth_m: Range = setting(Range(0.4, 0.8), "display case depth", 0.1, 10.0)
+    case_height_m: Range = setting(Range(0.4, 1.0), "height of a case's glass", 0.1, 5.0)
+    plinth_height_m: Range = setting(Range(0.6, 1.0), "height of a case's plinth", 0.05, 3.0)
+    case_thickness_m: Range = setting(Range(0.006, 0.012), "glass thickness of a case (closed slabs)",
                                    0.0, 0.05)
 
 
@@ -500,16 +556,16 @@ class LayeredConfig:
 class SkylightConfig:
     """Horizontal or shallow-pitched glass above the camera: skylights, glass ceilings, lanterns."""
 
-    kind: Choice = knob(
+    kind: Choice = setting(
         Choice.of(grid=0.4, glass_ceiling=0.3, lantern=0.3),
         "grid: separate skylight openings in the ceiling; glass_ceiling: most of the ceiling glazed; "
         "lantern: a pitched two-slope roof light over one opening",
         options=("grid", "glass_ceiling", "lantern"))
-    openings: IntRange = knob(IntRange(1, 4), "skylight openings of a grid", 1, 50)
-    opening_size_m: Range = knob(Range(1.0, 3.0), "side of a skylight opening", 0.3, 50.0)
-    well_depth_m: Range = knob(Range(0.1, 0.6), "depth of the shaft between ceiling and glass", 0.0, 5.0)
-    panes_per_side: IntRange = knob(IntRange(1, 3), "panes along each side of an opening", 1, 20)
-    lantern_pitch_deg: Range = knob(Range(5.0, 30.0), "slope of a lantern's glass", 1.0, 60.0)
+    openings: IntRange = setting(IntRange(1, 4), "skylight openings of a grid", 1, 50)
+    opening_size_m: Range = setting(Range(1.0, 3.0), "side of a skylight opening", 0.3, 50.0)
+    well_depth_m: Range = setting(Range(0.1, 0.6), "depth of the shaft between ceiling and glass", 0.0, 5.0)
+    panes_per_side: IntRange = setting(IntRange(1, 3), "panes along each side of an opening", 1, 20)
+    lantern_pitch_deg: Range = setting(Range(5.0, 30.0), "slope of a lantern's glass", 1.0, 60.0)
 
 
 @dataclass(frozen=True)
@@ -518,27 +574,27 @@ class SensorConfig:
     (lens), shot and read noise (sensor, fractions of full scale: linear 1.0 = white), white
     balance; then 8-bit sRGB and JPEG. Each effect has a switch; all off = the clean render."""
 
-    enabled: bool = knob(True, "apply sensor effects at all (false: the clean render, byte for byte)")
-    vignetting: bool = knob(True, "darken towards the image corners (cos^4 falloff of the lens)")
-    vignetting_strength: Range = knob(
+    enabled: bool = setting(True, "apply sensor effects at all (false: the clean render, byte for byte)")
+    vignetting: bool = setting(True, "darken towards the image corners (cos^4 falloff of the lens)")
+    vignetting_strength: Range = setting(
         Range(0.05, 0.3), "fraction of light lost in the farthest image corner", 0.0, 1.0)
-    blur: bool = knob(True, "Gaussian lens blur (defocus, lens softness)")
+    blur: bool = setting(True, "Gaussian lens blur (defocus, lens softness)")
     blur_probability: float = _probability(0.3, "a sample is blurred")
-    blur_sigma_px: Range = knob(
+    blur_sigma_px: Range = setting(
         Range(0.3, 1.0), "blur standard deviation in pixels of the rendered image", 0.0, 20.0)
-    noise: bool = knob(True, "shot and read noise on the linear image")
-    shot_noise: Range = knob(
+    noise: bool = setting(True, "shot and read noise on the linear image")
+    shot_noise: Range = setting(
         Range(0.002, 0.01), "shot noise standard deviation at full scale (grows with the square root "
         "of the signal)", 0.0, 0.5)
-    read_noise: Range = knob(
+    read_noise: Range = setting(
         Range(0.0005, 0.003), "read noise standard deviation (the same at every signal level)", 0.0, 0.5)
-    white_balance: bool = knob(True, "white-balance error: per-channel gains on the linear image")
-    gain_red: Range = knob(Range(0.92, 1.08), "gain of the red channel", 0.1, 10.0)
-    gain_green: Range = knob(Range(1.0, 1.0), "gain of the green channel", 0.1, 10.0)
-    gain_blue: Range = knob(Range(0.92, 1.08), "gain of the blue channel", 0.1, 10.0)
-    jpeg: bool = knob(True, "JPEG compression artefacts (encode and decode with Pillow)")
+    white_balance: bool = setting(True, "white-balance error: per-channel gains on the linear image")
+    gain_red: Range = setting(Range(0.92, 1.08), "gain of the red channel", 0.1, 10.0)
+    gain_green: Range = setting(Range(1.0, 1.0), "gain of the green channel", 0.1, 10.0)
+    gain_blue: Range = setting(Range(0.92, 1.08), "gain of the blue channel", 0.1, 10.0)
+    jpeg: bool = setting(True, "JPEG compression artefacts (encode and decode with Pillow)")
     jpeg_probability: float = _probability(0.3, "a sample is JPEG-compressed")
-    jpeg_quality: IntRange = knob(IntRange(75, 95), "JPEG quality", 1, 100)
+    jpeg_quality: IntRange = setting(IntRange(75, 95), "JPEG quality", 1, 100)
 
 
 @dataclass(frozen=True)
@@ -554,10 +610,10 @@ class MixMember:
 class FamilyConfig:
     """A scene family: a builder and the distributions it samples from."""
 
-    family: str = knob("default", "name of the family (recorded in every sample's meta.json)")
-    builder: str = knob("room", "builder function that turns this config into scenes",
+    family: str = setting("default", "name of the family (recorded in every sample's meta.json)")
+    builder: str = setting("room", "builder function that turns this config into scenes",
                         options=BUILDER_NAMES + ("mix",))
-    description: str = knob("", "free text")
+    description: str = setting("", "free text")
     camera: CameraConfig = section(CameraConfig, "camera placement and intrinsics")
     room: RoomConfig = section(RoomConfig, "room shell")
     panes: PanesConfig = section(PanesConfig, "glass panes, frames and mullions")
@@ -582,137 +638,6 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _HEADER_KEYS = ("family", "builder", "description")
 
 
-class _ConfigError(Exception):
-    """A problem at a key path; `load_family` adds the file name and raises UserError."""
-
-    def __init__(self, key: str, message: str):
-        super().__init__(message)
-        self.key = key
-        self.message = message
-
-
-def _show(value) -> str:
-    text = json.dumps(value, default=str) if not isinstance(value, str) else repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def _bounds_text(lo, hi) -> str:
-    return f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
-
-
-# ----------------------------------------------------------------------------- parsing values
-
-
-def _number(key: str, value, integer: bool) -> float | int:
-    kind = "an integer" if integer else "a number"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        hint = ""
-        if isinstance(value, str):
-            try:
-                float(value)
-                hint = " (YAML reads exponents without a dot as text: write e.g. 1.0e-3)"
-            except ValueError:
-                pass
-        raise _ConfigError(key, f"{key} = {_show(value)}: expected {kind}{hint}")
-    if integer and isinstance(value, float):
-        if not value.is_integer():
-            raise _ConfigError(key, f"{key} = {_show(value)}: expected an integer")
-        value = int(value)
-    if not integer and not math.isfinite(value):
-        raise _ConfigError(key, f"{key} = {_show(value)}: expected a finite number")
-    return int(value) if integer else float(value)
-
-
-def _check_bounds(key: str, shown, values, lo, hi) -> None:
-    for value in values:
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise _ConfigError(key, f"{key} = {_show(shown)}: out of range, allowed {_bounds_text(lo, hi)}")
-
-
-def _parse_range(key: str, value, lo, hi, integer: bool):
-    if isinstance(value, (list, tuple)):
-        if len(value) != 2:
-            raise _ConfigError(key, f"{key} = {_show(value)}: expected [lo, hi] (two numbers) or one number")
-        first, second = (_number(key, item, integer) for item in value)
-    else:
-        first = second = _number(key, value, integer)
-    if first > second:
-        raise _ConfigError(key, f"{key} = {_show(value)}: lo is greater than hi")
-    _check_bounds(key, value, (first, second), lo, hi)
-    return (IntRange if integer else Range)(first, second)
-
-
-def _parse_choice(key: str, value, options) -> Choice:
-    if isinstance(value, str):
-        value = {value: 1.0}
-    if not isinstance(value, dict) or not value:
-        raise _ConfigError(
-            key, f"{key} = {_show(value)}: expected an {{option: weight}} map over {list(options)}"
-        )
-    pairs = []
-    for option, weight in value.items():
-        if option not in options:
-            raise _ConfigError(
-                f"{key}.{option}", f"{key}.{option} = {_show(weight)}: unknown option {option!r}, "
-                f"allowed {list(options)}"
-            )
-        weight = _number(f"{key}.{option}", weight, integer=False)
-        _check_bounds(f"{key}.{option}", weight, (weight,), 0.0, None)
-        pairs.append((str(option), weight))
-    if sum(weight for _, weight in pairs) <= 0:
-        raise _ConfigError(key, f"{key} = {_show(value)}: at least one weight must be positive")
-    # The schema's option order, not the file's, so that re-sorted YAML samples the same way.
-    pairs.sort(key=lambda pair: list(options).index(pair[0]))
-    return Choice(tuple(pairs))
-
-
-def _parse_field(key: str, hint, value, meta):
-    lo, hi = meta.get("bounds", (None, None))
-    if hint is Range:
-        return _parse_range(key, value, lo, hi, integer=False)
-    if hint is IntRange:
-        return _parse_range(key, value, lo, hi, integer=True)
-    if hint is Choice:
-        return _parse_choice(key, value, meta["options"])
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise _ConfigError(key, f"{key} = {_show(value)}: expected true or false")
-        return value
-    if hint in (int, float):
-        number = _number(key, value, integer=hint is int)
-        _check_bounds(key, value, (number,), lo, hi)
-        return number
-    if hint is str:
-        if not isinstance(value, str):
-            raise _ConfigError(key, f"{key} = {_show(value)}: expected text")
-        options = meta.get("options")
-        if options is not None and value not in options:
-            raise _ConfigError(key, f"{key} = {_show(value)}: allowed {list(options)}")
-        return value
-    if dataclasses.is_dataclass(hint):
-        return _parse_section(hint, value, key)
-    raise TypeError(f"no parser for field type {hint!r} at {key}")
-
-
-def _parse_section(cls, data, prefix: str):
-    """An instance of dataclass `cls` from a YAML mapping; missing keys keep their defaults."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise _ConfigError(prefix, f"{prefix} = {_show(data)}: expected a mapping of keys")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    values = {}
-    for name, value in data.items():
-        key = f"{prefix}.{name}" if prefix else str(name)
-        if name not in fields:
-            raise _ConfigError(
-                key, f"unknown key {key} (= {_show(value)}); known keys: {sorted(fields)}"
-            )
-        values[name] = _parse_field(key, hints[name], value, fields[name].metadata)
-    return cls(**values)
-
-
 # ----------------------------------------------------------------------------- families
 
 
@@ -722,76 +647,82 @@ def config_from_dict(data, source: str = "<dict>", _stack: tuple[Path, ...] = ()
     `source` names the file in error messages and anchors the relative paths of a mix.
     Raises UserError.
     """
+    return _checked(data, source, Path(source).parent, _stack)
+
+
+def _checked(data, shown: str, folder: Path, stack: tuple[Path, ...]) -> FamilyConfig:
+    """`_family_from_dict` with its ConfigError as a UserError naming `shown`."""
     try:
-        return _family_from_dict(data, source, _stack)
-    except _ConfigError as error:
-        raise UserError(f"{source}: {error.message}") from None
+        return _family_from_dict(data, shown, folder, stack)
+    except ConfigError as error:
+        raise UserError(f"{shown}: {error.message}") from None
 
 
-def _family_from_dict(data, source: str, stack: tuple[Path, ...]) -> FamilyConfig:
+def _family_from_dict(data, source: str, folder: Path, stack: tuple[Path, ...]) -> FamilyConfig:
+    """`folder` anchors the relative paths of a mix's members."""
     if not isinstance(data, dict):
-        raise _ConfigError("", f"expected a mapping at the top level, got {_show(data)}")
+        raise ConfigError("", f"expected a mapping at the top level, got {show(data)}")
     if "family" not in data:
-        raise _ConfigError("family", "missing key family (the family's name)")
+        raise ConfigError("family", "missing key family (the family's name)")
     family = data["family"]
     if not isinstance(family, str) or not _NAME.match(family):
-        raise _ConfigError("family", f"family = {_show(family)}: expected a name of letters, digits, _ . -")
+        raise ConfigError("family", f"family = {show(family)}: expected a name of letters, digits, _ . -")
     builder = data.get("builder", "room")
     if builder not in BUILDER_NAMES and builder != "mix":
-        raise _ConfigError("builder", f"builder = {_show(builder)}: allowed {list(BUILDER_NAMES) + ['mix']}")
+        raise ConfigError("builder", f"builder = {show(builder)}: allowed {list(BUILDER_NAMES) + ['mix']}")
     if builder == "mix":
         extra = sorted(set(data) - set(_HEADER_KEYS) - {"mix"})
         if extra:
-            raise _ConfigError(extra[0], f"unknown key {extra[0]} in a mix family (allowed: family, "
+            raise ConfigError(extra[0], f"unknown key {extra[0]} in a mix family (allowed: family, "
                                          "builder, description, mix)")
-        description = _parse_field("description", str, data.get("description", ""), {})
-        members = _parse_mix(data.get("mix"), source, stack)
+        description = parse_value(str, data.get("description", ""), "description")
+        members = _parse_mix(data.get("mix"), source, folder, stack)
         return FamilyConfig(family=family, builder="mix", description=description, mix=members)
     if "mix" in data:
-        raise _ConfigError(
-            "mix", f"mix = {_show(data['mix'])}: only a family with builder: mix has mix entries")
+        raise ConfigError(
+            "mix", f"mix = {show(data['mix'])}: only a family with builder: mix has mix entries")
     sections = {key: value for key, value in data.items() if key not in ("family", "builder")}
     used = builder_sections(builder)
     for key in sections:
         if key in _SECTION_NAMES and key not in used:
-            raise _ConfigError(key, f"section {key} is not read by builder {builder} (its sections: "
+            raise ConfigError(key, f"section {key} is not read by builder {builder} (its sections: "
                                     f"{sorted(used)})")
-    config = _parse_section(FamilyConfig, sections, "")
+    config = parse_dataclass(FamilyConfig, sections)
     config = dataclasses.replace(config, family=family, builder=builder)
     _check_consistency(config)
     return config
 
 
-def _parse_mix(entries, source: str, stack: tuple[Path, ...]) -> tuple[MixMember, ...]:
+def _parse_mix(entries, source: str, folder: Path, stack: tuple[Path, ...]) -> tuple[MixMember, ...]:
     if not isinstance(entries, list) or not entries:
-        raise _ConfigError("mix", f"mix = {_show(entries)}: expected a list of {{file, weight}} entries")
+        raise ConfigError("mix", f"mix = {show(entries)}: expected a list of {{file, weight}} entries")
     members = []
     for index, entry in enumerate(entries):
         key = f"mix[{index}]"
         if not isinstance(entry, dict):
-            raise _ConfigError(key, f"{key} = {_show(entry)}: expected {{file, weight}}")
+            raise ConfigError(key, f"{key} = {show(entry)}: expected {{file, weight}}")
         unknown = sorted(set(entry) - {"file", "weight", "config"})
         if unknown:
-            raise _ConfigError(f"{key}.{unknown[0]}", f"unknown key {key}.{unknown[0]} (= "
-                               f"{_show(entry[unknown[0]])}); known keys: ['config', 'file', 'weight']")
+            raise ConfigError(f"{key}.{unknown[0]}", f"unknown key {key}.{unknown[0]} (= "
+                               f"{show(entry[unknown[0]])}); known keys: ['config', 'file', 'weight']")
         file = entry.get("file")
         if not isinstance(file, str) or not file:
-            raise _ConfigError(f"{key}.file", f"{key}.file = {_show(file)}: expected a path to a family file")
-        weight = _number(f"{key}.weight", entry.get("weight", 1.0), integer=False)
-        _check_bounds(f"{key}.weight", weight, (weight,), 0.0, None)
+            raise ConfigError(f"{key}.file", f"{key}.file = {show(file)}: expected a path to a family file")
+        weight = number(f"{key}.weight", entry.get("weight", 1.0), integer=False)
+        check_bounds(f"{key}.weight", weight, (weight,), 0.0, None)
         if "config" in entry:  # a resolved mix (a run's config.yaml) holds its members inline
             member = config_from_dict(entry["config"], f"{source} ({key}.config)", stack)
         else:
-            member_path = Path(source).parent / file
+            member_path = folder / file
             if not member_path.is_file():
-                raise _ConfigError(f"{key}.file", f"{key}.file = {_show(file)}: no such scene family file "
+                raise ConfigError(f"{key}.file", f"{key}.file = {show(file)}: no such scene family file "
                                                   f"({member_path})")
             member = _load(member_path, stack)
         if member.builder == "mix":
-            raise _ConfigError(f"{key}.file", f"{key}.file = {_show(file)}: a mix cannot contain a mix")
+            raise ConfigError(f"{key}.file", f"{key}.file = {show(file)}: a mix cannot contain a mix")
         members.append(MixMember(file=file, weight=weight, config=member))
     if sum(member.weight for member in members) <= 0:
-        raise _ConfigError("mix", "mix: at least one weight must be positive")
+        raise ConfigError("mix", "mix: at least one weight must be positive")
     return tuple(members)
 
 
@@ -819,47 +750,39 @@ def _check_consistency(config: FamilyConfig) -> None:
     for key, ceiling, allowance in _lowest_ceilings(config):
         if ceiling.lo - allowance < top + 0.3:
             extra = f" plus {allowance} m of slab" if allowance else ""
-            raise _ConfigError(
-                key, f"{key} = {_show(ceiling.to_yaml())}: must exceed the highest camera height "
+            raise ConfigError(
+                key, f"{key} = {show(ceiling.to_yaml())}: must exceed the highest camera height "
                 f"({top} m) by 0.3 m{extra}"
             )
 
 
-def _load(path: Path, stack: tuple[Path, ...]) -> FamilyConfig:
-    shown = str(path)
-    if not path.is_file():
-        raise UserError(f"{shown}: no such scene family file")
+def _load(path: Path, stack: tuple[Path, ...], overrides=()) -> FamilyConfig:
     resolved = path.resolve()
-    if resolved in stack:
-        raise UserError(f"{shown}: mix includes itself")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise UserError(f"{shown}: cannot read: {error}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise UserError(f"{shown}: malformed YAML{where}: {problem}") from None
-    return config_from_dict(data, shown, stack + (resolved,))
+    if path.is_file() and resolved in stack:
+        raise UserError(f"{path}: mix includes itself")
+    data = load_yaml(path, f"{path}: no such scene family file")
+    stack = stack + (resolved,)
+    return apply_overrides(data, FamilyConfig, overrides,
+                           lambda data, shown: _checked(data, shown, path.parent, stack), str(path))
 
 
-def load_family(path) -> FamilyConfig:
-    """Load and validate a scene family file. Raises UserError naming file, key and value."""
-    return _load(Path(path), ())
+def load_family(path, overrides=()) -> FamilyConfig:
+    """Load and validate a scene family file, then apply `--set KEY=VALUE` overrides (dotted keys,
+    YAML values) in order. Raises UserError naming file (or override), key and value."""
+    return _load(Path(path), (), overrides)
+
+
+def family_with_changes(config: FamilyConfig, changes: dict, origin: str) -> FamilyConfig:
+    """`config` with a nested mapping of changes (e.g. `{lighting: {mode: night}}`) applied as
+    overrides: a mapping below a section changes that section's keys, any other value (a range, a
+    choice map) replaces the field. Raises UserError naming `origin` and the key."""
+    data = config_to_dict(config)
+    for path, value in dotted_overrides(FamilyConfig, changes):
+        apply_override(data, FamilyConfig, path, value, origin)
+    return config_from_dict(data, origin)
 
 
 # ----------------------------------------------------------------------------- writing
-
-
-def _value_to_plain(value):
-    if isinstance(value, (Range, IntRange, Choice)):
-        return value.to_yaml()
-    if dataclasses.is_dataclass(value):
-        return {f.name: _value_to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    return value
 
 
 def config_to_dict(config: FamilyConfig) -> dict:
@@ -873,7 +796,7 @@ def config_to_dict(config: FamilyConfig) -> dict:
                 {"file": m.file, "weight": m.weight, "config": config_to_dict(m.config)} for m in config.mix
             ],
         }
-    data = _value_to_plain(config)
+    data = to_plain(config)
     del data["mix"]
     for name in _SECTION_NAMES:  # a builder's file holds only the sections it reads
         if name not in builder_sections(config.builder):
@@ -881,68 +804,24 @@ def config_to_dict(config: FamilyConfig) -> dict:
     return data
 
 
-def _flow(value) -> str:
-    """One YAML value in flow style: 0.5, [1, 2], {day: 0.6, night: 0.4}, true, "text"."""
-    if isinstance(value, str):
-        return json.dumps(value)
-    text = yaml.safe_dump(value, default_flow_style=True, width=10**6, sort_keys=False).strip()
-    return text.removesuffix("...").strip()
-
-
-def _comment(text: str, indent: str) -> list[str]:
-    import textwrap
-
-    return textwrap.wrap(text, width=100, initial_indent=indent + "# ", subsequent_indent=indent + "# ",
-                         break_on_hyphens=False)
-
-
 def documented_yaml(config: FamilyConfig, header: str = "") -> str:
     """The resolved family as a YAML file with every field's docstring as a comment above it
     (`header` becomes the leading comment lines). A mix is written plainly (members inline)."""
-    lines = [f"# {line}".rstrip() for line in header.splitlines()]
     data = config_to_dict(config)
     if config.builder == "mix":
+        lines = [f"# {line}".rstrip() for line in header.splitlines()]
         return "\n".join(lines + [yaml.safe_dump(data, sort_keys=False)])
-    lines += ["" if lines else None, f"family: {_flow(data['family'])}", f"builder: {_flow(data['builder'])}"]
-    lines = [line for line in lines if line is not None]
-    if data["description"]:
-        import textwrap
-
-        lines += ["description: >-"] + textwrap.wrap(data["description"], 98, initial_indent="  ",
-                                                     subsequent_indent="  ")
-    fields = {f.name: f for f in dataclasses.fields(FamilyConfig)}
-    hints = typing.get_type_hints(FamilyConfig)
-    for name, values in data.items():
-        if name in _HEADER_KEYS:
-            continue
-        lines += [""] + _comment(fields[name].metadata["doc"], "") + [f"{name}:"]
-        section_fields = {f.name: f for f in dataclasses.fields(hints[name])}
-        for key, value in values.items():
-            lines += _comment(section_fields[key].metadata["doc"], "  ") + [f"  {key}: {_flow(value)}"]
-    return "\n".join(lines) + "\n"
+    return typed_config.documented_yaml(FamilyConfig, data, header)
 
 
-def config_sha256(config: FamilyConfig) -> str:
-    """Hex SHA-256 of the resolved configuration (canonical JSON: sorted keys, no spaces)."""
-    text = json.dumps(config_to_dict(config), sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def field_docs(cls=FamilyConfig, prefix: str = "", builder: str | None = None) -> dict[str, str]:
+def field_docs(builder: str | None = None) -> dict[str, str]:
     """{key path: docstring} of every field, for documentation and `--help` texts; with `builder`,
     of the header and the sections that builder reads only."""
-    docs = {}
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        key = f"{prefix}.{f.name}" if prefix else f.name
-        if f.name == "mix":
-            continue
-        if builder is not None and f.name in _SECTION_NAMES and f.name not in builder_sections(builder):
-            continue
-        docs[key] = f.metadata.get("doc", "")
-        if dataclasses.is_dataclass(hints[f.name]) and hints[f.name] not in (Range, IntRange, Choice):
-            docs.update(field_docs(hints[f.name], key))
-    return docs
+    def skip(name: str) -> bool:
+        return name == "mix" or (builder is not None and name in _SECTION_NAMES
+                                 and name not in builder_sections(builder))
+
+    return typed_config.field_docs(FamilyConfig, skip=skip)
 
 
 # ----------------------------------------------------------------------------- sections and knobs

@@ -1,0 +1,99 @@
+"""Config identities: pinned hashes of fixed configs (the ids that exist on disk), differences,
+and the fields that do not change results, marked on the fields themselves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from synthglass import generate, identity, resources
+from synthglass.cli import main
+from synthglass.commands.render import overridden_family
+from synthglass.engine import ablate_cells, ablate_data
+from synthglass.engine.ablate_config import load_config as load_study
+from synthglass.engine.train_config import TrainConfig, config_to_dict, load_config
+from synthglass.family_config import family_with_changes, load_family
+from synthglass.errors import UserError
+
+
+@pytest.mark.parametrize("name, sha", [
+    ("default", "a9500312ee3f7171a59b35203d3d8bac5c8a0f29910798f31df3367c05e89035"),
+    ("mix", "5d9a567d07165503f8e3cf4bb6258a63b2b603a7f658567ecc4db5a10513011b"),
+    ("corridor", "3c207dad326523109d962fd4d22417fd995179ab0128fadbbe59a77fff0e7deb"),
+])
+def test_render_run_hash_is_pinned(name, sha):
+    """The config_sha256 that every sample's meta.json of a default render run records."""
+    scene_file = resources.scene_file(name)
+    job = generate.RenderJob(scene_file=scene_file, out=Path("unused"), n=1)
+    assert generate.config_hash(generate.run_config(job, load_family(scene_file))) == sha
+
+
+def test_study_cell_ids_are_pinned():
+    """Ids of the smoke study's cells, pretraining, render pool and proxy target as a study run
+    before the config mechanism was unified named them: finished cells are found again."""
+    config = load_study("domain_gap_smoke")
+    sets = ablate_data.SyntheticSets(config, Path("/unused/cache"))
+    proxy = identity.config_digest(ablate_data.proxy_identity(config), 8)
+    planner = ablate_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
+    cells = ablate_cells.expand_cells(config)
+    assert proxy == "20530250" and sets.pool_folder(None).name == "default-dfbf541b"
+    assert [planner.cell_id(cell) for cell in cells] == [
+        "real_only-f0.5-s0-155a593e", "real_only-f1-s0-0bc21d9d",
+        "pretrain_finetune-n6-f0.5-s0-713b15be", "pretrain_finetune-n6-f1-s0-d29fe8d9"]
+    assert planner.pretrain_id(ablate_cells.pretrain_of(cells[-1])) == "pretrain-n6-s0-f9bb1b5f"
+
+
+def test_digest_spellings():
+    assert identity.config_digest({"b": 1, "a": [1, 2]}) == identity.config_digest({"a": [1, 2], "b": 1})
+    assert len(identity.config_digest({}, 8)) == 8
+    assert identity.config_digest({"a": 1}) != identity.config_digest({"a": 1}, compact=False)
+
+
+def test_differences_walk_mappings_and_lists_of_mappings():
+    old = {"a": {"b": 1, "c": [1, 2]}, "s": [{"root": "x"}], "gone": 3}
+    new = {"a": {"b": 2, "c": [1, 3]}, "s": [{"root": "y"}]}
+    assert identity.differences(old, new) == [
+        ("a.b", 1, 2), ("a.c", [1, 2], [1, 3]), ("gone", 3, None), ("s.0.root", "x", "y")]
+
+
+def test_run_only_and_added_later_fields_leave_the_identity():
+    plain = config_to_dict(load_config("smoke"))
+    kept = identity.result_identity(TrainConfig, plain)
+    assert "description" not in kept and "threads" not in kept["train"] and "seed" in kept["train"]
+    assert "validate" not in kept["data"]["sources"][0] and "root" in kept["data"]["sources"][0]
+    assert "mix_per_batch" not in kept["data"]  # at its default
+    plain["data"]["mix_per_batch"] = True
+    assert identity.result_identity(TrainConfig, plain)["data"]["mix_per_batch"] is True
+
+
+def test_resumable_fields_come_from_their_marks():
+    assert identity.may_change_on_resume(TrainConfig, "train.epochs")
+    assert identity.may_change_on_resume(TrainConfig, "data.sources.1.validate")
+    assert not identity.may_change_on_resume(TrainConfig, "optim.lr")
+    assert not identity.may_change_on_resume(TrainConfig, "data.mix_per_batch")
+    assert not identity.may_change_on_resume(TrainConfig, "model.overrides.channels")
+    assert "data.sources.*.validate" in identity.resumable_keys(TrainConfig)
+
+
+def test_family_changes_are_typed_overrides():
+    family = load_family(resources.scene_file("default"))
+    changed = family_with_changes(family, {"lighting": {"mode": {"night": 1}}, "room": {"width_m": [5, 6]}},
+                                  "changes")
+    assert changed.lighting.mode.options == ("night",) and changed.room.width_m.lo == 5.0
+    assert changed.lighting.sun_irradiance == family.lighting.sun_irradiance
+    with pytest.raises(UserError, match=r"^changes: unknown key lighting\.colour"):
+        family_with_changes(family, {"lighting": {"colour": 1}}, "changes")
+
+
+def test_render_set_overrides_the_family(tmp_path, capsys):
+    path = overridden_family(resources.scene_file("default"), ["lighting.mode=night", "room.width_m=[5, 6]"],
+                             tmp_path / "run")
+    family = load_family(path)
+    assert path.parent == tmp_path / "run" and path.name.startswith(".family-default-")
+    assert family.lighting.mode.options == ("night",) and family.room.width_m.hi == 6.0
+    code = main(["render", "--n", "1", "--scene", "default", "--out", str(tmp_path / "bad"), "--set", "room.width_m=[9, 5]"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "--set room.width_m=[9, 5]" in err and "room.width_m" in err and "lo is greater than hi" in err
+    assert not (tmp_path / "bad").exists()
