@@ -78,7 +78,9 @@ def test_normal_angles_round_trip_for_canonical_planes(normal, offset):
     theta1, theta2 = geometry.angles_from_normal(n)
     assert -np.pi / 2 <= theta1 <= np.pi / 2
     assert -np.pi / 2 - 1e-12 <= theta2 <= np.pi / 2 + 1e-12 or abs(n[2]) < 1e-12
-    np.testing.assert_allclose(geometry.normal_from_angles(theta1, theta2), n, atol=1e-9)
+    # Near the pole asin(n_y) keeps only half of the digits of the small components:
+    # an error up to sqrt(2 ulp(1)) = 1.5e-8 (e.g. n = (0, 3, 6e-8) comes back 5e-9 off).
+    np.testing.assert_allclose(geometry.normal_from_angles(theta1, theta2), n, atol=3e-8)
 
 
 def test_angle_values_by_hand():
