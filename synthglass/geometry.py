@@ -213,3 +213,23 @@ def plane_of_points(points):
     normal = np.cross(points[1] - points[0], points[2] - points[0])
     normal /= np.linalg.norm(normal)
     return normal, -normal @ points[0]
+
+
+# ----------------------------------------------------------------------------- polygons
+
+
+def clip_polygon(points, normal, offset) -> np.ndarray:
+    """The part normal . p + offset >= 0 of a convex polygon (N, D), in any dimension D
+    (Sutherland-Hodgman against one half-space): its vertices in order, (0, D) when none is left."""
+    points = np.asarray(points, dtype=np.float64)
+    normal = np.asarray(normal, dtype=np.float64)
+    kept = []
+    count = len(points)
+    for i in range(count):
+        a, b = points[i], points[(i + 1) % count]
+        fa, fb = a @ normal + offset, b @ normal + offset
+        if fa >= 0:
+            kept.append(a)
+        if (fa >= 0) != (fb >= 0):
+            kept.append(a + (b - a) * (fa / (fa - fb)))
+    return np.array(kept).reshape(-1, points.shape[1])

@@ -38,6 +38,8 @@ _NEAR_DISTANCE = 1e-9
 _BOX_MARGIN = 1
 # Rays per chunk of `RectSet.hit_matrix` (a chunk costs chunk x rects floats of memory).
 _CHUNK = 512
+# The camera frame's optical axis.
+_FORWARD = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -268,20 +270,6 @@ def intersect_rays(rects: RectSet, origins, directions, t_min: float = 0.0) -> H
     return _hits(rects, nearest.reshape(shape), index.reshape(shape))
 
 
-def _clip_in_front(polygon: np.ndarray, z_min: float) -> np.ndarray:
-    """The part z >= z_min of a convex polygon (n, 3), by Sutherland-Hodgman against one plane."""
-    kept = []
-    for i in range(len(polygon)):
-        current, following = polygon[i], polygon[(i + 1) % len(polygon)]
-        current_in, following_in = current[2] >= z_min, following[2] >= z_min
-        if current_in:
-            kept.append(current)
-        if current_in != following_in:
-            s = (z_min - current[2]) / (following[2] - current[2])
-            kept.append(current + s * (following - current))
-    return np.array(kept).reshape(-1, 3)
-
-
 def pixel_boxes(rects: RectSet, K, width: int, height: int) -> np.ndarray:
     """(M, 4) int64 pixel boxes [u0, u1, v0, v1) (exclusive ends) that contain every pixel whose
     centre ray r = K^-1 [u, v, 1], t > 0, can hit each rect (rects in the camera frame).
@@ -313,7 +301,7 @@ def pixel_boxes(rects: RectSet, K, width: int, height: int) -> np.ndarray:
     pixels = geometry.project_points(K, corners[whole])
     low[whole], high[whole] = pixels.min(axis=1), pixels.max(axis=1)
     for k in np.flatnonzero(far & ~whole):
-        polygon = _clip_in_front(corners[k], z_min[k])
+        polygon = geometry.clip_polygon(corners[k], _FORWARD, -z_min[k])  # the part z >= z_min
         if len(polygon):
             pixels = geometry.project_points(K, polygon)
             low[k], high[k] = pixels.min(axis=0), pixels.max(axis=0)

@@ -241,3 +241,34 @@ def test_transform_plane_keeps_points_on_the_plane(normal, offset, origin, direc
     point = -offset * normal
     n, d = geometry.transform_plane(transform, normal, offset)
     assert abs(n @ geometry.transform_points(transform, point) + d) < 1e-8 * (1 + abs(offset) + np.abs(origin).sum())
+
+
+# ----------------------------------------------------------------------------- polygons
+
+
+def test_clip_polygon_by_hand():
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    # x <= 1: the left half, vertices in order, the two cut points inserted where the edges cross.
+    left = geometry.clip_polygon(square, [-1.0, 0.0], 1.0)
+    np.testing.assert_allclose(left, [[0, 0], [1, 0], [1, 2], [0, 2]])
+    assert geometry.clip_polygon(square, [1.0, 0.0], -5.0).shape == (0, 2)  # x >= 5: nothing left
+    np.testing.assert_array_equal(geometry.clip_polygon(square, [1.0, 0.0], 1.0), square)  # all kept
+
+
+@settings(max_examples=50)
+@given(st.floats(0.1, 3.0), finite, st.floats(-np.pi, np.pi), st.floats(-1.5, 1.5))
+def test_clip_polygon_keeps_the_part_in_the_half_space(half, offset, angle, height):
+    """A 3D square clipped by z >= height: every vertex kept satisfies it, and the clipped area is
+    the share of the square's z range above height."""
+    assume(abs(np.sin(angle)) > 1e-3)  # (a square almost at constant z has no well-defined share)
+    tilt = np.array([np.cos(angle), 0.0, np.sin(angle)])
+    square = np.array([offset * np.ones(3) + half * (a * tilt + b * np.array([0.0, 1.0, 0.0]))
+                       for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    clipped = geometry.clip_polygon(square, [0.0, 0.0, 1.0], -height)
+    assert np.all(clipped[:, 2] >= height - 1e-12)
+    if len(clipped) >= 3:
+        cross = sum(np.cross(clipped[i], clipped[(i + 1) % len(clipped)]) for i in range(len(clipped)))
+        area = 0.5 * np.linalg.norm(cross)
+        low, high = square[:, 2].min(), square[:, 2].max()
+        share = np.clip((high - height) / (high - low), 0.0, 1.0)
+        assert np.isclose(area, share * 4.0 * half**2, rtol=1e-6, atol=1e-9)

@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from synthglass import geometry
-from synthglass.config import CameraConfig, Range
+from synthglass.family_config import CameraConfig, Range
 from synthglass.raycast import RectSet
 from synthglass.scene.furniture import FurnitureItem
 from synthglass.scene.room import GlassElement
@@ -41,30 +41,16 @@ _NEAR = 1e-3
 _PAIR_SPREAD = 0.9
 
 
-def _clip(points: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
-    """Sutherland-Hodgman: the part of polygon `points` (N, D) where normal . p + offset >= 0."""
-    kept = []
-    count = len(points)
-    for i in range(count):
-        a, b = points[i], points[(i + 1) % count]
-        fa, fb = a @ normal + offset, b @ normal + offset
-        if fa >= 0:
-            kept.append(a)
-        if (fa >= 0) != (fb >= 0):
-            kept.append(a + (b - a) * (fa / (fa - fb)))
-    return np.array(kept).reshape(-1, points.shape[1])
-
-
 def image_fraction(corners_world: np.ndarray, world_to_camera: np.ndarray, K: np.ndarray, width: int,
                    height: int) -> float:
     """Fraction of the image a planar polygon (N, 3, world) covers in front of the camera."""
     polygon = geometry.transform_points(world_to_camera, corners_world)
-    polygon = _clip(polygon, np.array([0.0, 0.0, 1.0]), -_NEAR)
+    polygon = geometry.clip_polygon(polygon, np.array([0.0, 0.0, 1.0]), -_NEAR)
     if len(polygon) < 3:
         return 0.0
     uv = geometry.project_points(K, polygon)
     for normal, offset in (((1, 0), 0.5), ((-1, 0), width - 0.5), ((0, 1), 0.5), ((0, -1), height - 0.5)):
-        uv = _clip(uv, np.array(normal, dtype=np.float64), offset)
+        uv = geometry.clip_polygon(uv, np.array(normal, dtype=np.float64), offset)
         if len(uv) < 3:
             return 0.0
     x, y = uv[:, 0], uv[:, 1]
