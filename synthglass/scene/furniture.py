@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.config import FurnitureConfig
+from synthglass.family_config import FurnitureConfig
+from synthglass.scene.draws import weighted_index
 from synthglass.scene.materials import Palette
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli, yaw_rotation
@@ -260,7 +261,7 @@ def _item_pose(rng, mode: str, half: np.ndarray, areas: list[Area], elements: li
             return None
         return position[[0, 2]], float(rng.uniform(-np.pi, np.pi)), here[0]
     sizes = np.array([area.size for area in areas])
-    area = areas[int(rng.choice(len(areas), p=sizes / sizes.sum()))]
+    area = areas[weighted_index(rng, sizes)]
     if mode == "wall":  # back against an edge of the area, facing into it
         start, along, inward, length = _edges(area)[int(rng.integers(4))]
         if length <= 2 * half[0]:

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from synthglass.config import PanesConfig
+from synthglass.family_config import PanesConfig
+from synthglass.scene.draws import weighted_index
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.sampling import CLEARANCE, UP, bernoulli
 from synthglass.scene.types import Box, Material, Pane, Rect, Surface
@@ -153,7 +154,7 @@ class WallSlots:
         if not spans:
             return None
         widths = np.array([b - a for a, b in spans]) + 1e-3
-        a, b = spans[int(rng.choice(len(spans), p=widths / widths.sum()))]
+        a, b = spans[weighted_index(rng, widths)]
         s0 = float(rng.uniform(a, b))
         self.reserve(wall, s0, s0 + length)
         return s0

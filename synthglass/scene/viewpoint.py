@@ -27,6 +27,7 @@ import numpy as np
 from synthglass import geometry
 from synthglass.family_config import CameraConfig, Range
 from synthglass.raycast import RectSet
+from synthglass.scene.draws import weighted_index
 from synthglass.scene.furniture import FurnitureItem
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import UP, Area, BoxArray, bernoulli, point_in_box
@@ -221,7 +222,7 @@ class _Checker:
         if len(seen) == 0:
             return None
         distance = np.linalg.norm(self.pane_center[seen] - origin, axis=1)
-        return self.pane_center[seen[_pick(rng, 1.0 / (1.0 + distance))]]
+        return self.pane_center[seen[weighted_index(rng, 1.0 / (1.0 + distance))]]
 
     def pair_point(self, rng: np.random.Generator, pane, aim: np.ndarray, away: np.ndarray, extent: float,
                    spread: float, farthest: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -260,7 +261,7 @@ class _Checker:
         ok, length, _ = chords(nearest, others)
         if not ok.any():
             return None
-        chosen = _pick(rng, np.where(ok, 1.0 / (1.0 + length) ** 2, 0.0))
+        chosen = weighted_index(rng, np.where(ok, 1.0 / (1.0 + length) ** 2, 0.0))
         a, b = rng.uniform(-1.0, 1.0, 2) * extent
         index, (half_u, half_v) = others[chosen], half[chosen]
         u = np.clip(u[chosen] + a * half_u, -half_u, half_u)
@@ -268,13 +269,6 @@ class _Checker:
         point = self.pane_center[index] + u * axes[chosen, 0] + v * axes[chosen, 1]
         ok, _, across = chords(point[None, :], np.array([index]))
         return (point, across[0]) if ok[0] else None
-
-
-def _pick(rng: np.random.Generator, weights) -> int:
-    """An index drawn with probability proportional to `weights` (one draw)."""
-    cumulative = np.cumsum(np.asarray(weights, dtype=np.float64))
-    index = int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right"))
-    return min(index, len(cumulative) - 1)
 
 
 def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Area],
@@ -304,7 +298,7 @@ def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Are
         demand = _planes_demanded(wanted, attempt, config.multi_plane_attempts)
         element = targets[int(rng.integers(len(targets)))]
         pane = element.panes[int(rng.integers(len(element.panes)))]
-        side = element.sides[_pick(rng, element.side_weights or [1.0] * len(element.sides))]
+        side = element.sides[weighted_index(rng, element.side_weights or [1.0] * len(element.sides))]
         mode = config.height_mode.sample(rng)
         handheld = mode == "handheld"
         camera_height = (config.height_handheld_m if handheld else config.height_robot_m).sample(rng)
