@@ -8,8 +8,9 @@ Rect, 0..5 for a Box in `Box.faces()` order: +x, -x, +y, -y, +z, -z).
 Every cast uses one intersection rule (hit when t > t_min, |a| <= half_u and |b| <= half_v with
 (a, b) the hit's coordinates along the rect's axes; ties go to the lower rect index):
 - `RectSet.hit_matrix`: t of every ray against every rect, a chunk of rays at a time (one matrix
-  product per chunk; one shared origin is cheaper). The scene builders' few-ray visibility queries
-  (`synthglass.scene.visibility`, the exposure meter) use it, on sets from `RectSet.batched`.
+  product per chunk; one shared origin is cheaper). The scene builders' few-ray queries
+  (`synthglass.scene.visibility`, the exposure meter, the camera's lines of sight in
+  `synthglass.scene.viewpoint`: a segment is the ray start + t (end - start), t <= 1) use it.
 - `intersect_rays`: the nearest hit of arbitrary rays (origins, directions) in any frame, from
   `hit_matrix`.
 - `cast_pixel_rays`: the rays r = K^-1 [u, v, 1] through every pixel centre from the camera centre,

@@ -26,7 +26,7 @@ import numpy as np
 
 from synthglass import geometry
 from synthglass.family_config import CameraConfig, Range
-from synthglass.raycast import RectSet
+from synthglass.raycast import RectSet, intersect_rays
 from synthglass.scene.draws import weighted_index
 from synthglass.scene.furniture import FurnitureItem
 from synthglass.scene.room import GlassElement
@@ -57,15 +57,6 @@ def image_fraction(corners_world: np.ndarray, world_to_camera: np.ndarray, K: np
     x, y = uv[:, 0], uv[:, 1]
     area = 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))
     return area / (width * height)
-
-
-def _segment_hits_rect(start: np.ndarray, end: np.ndarray, rect: Rect) -> bool:
-    normal = rect.normal
-    fa, fb = (start - rect.center) @ normal, (end - rect.center) @ normal
-    if fa * fb > 0 or fa == fb:
-        return False
-    point = start + (end - start) * (fa / (fa - fb)) - rect.center
-    return abs(point @ rect.axis_u) <= rect.half_u and abs(point @ rect.axis_v) <= rect.half_v
 
 
 def _span(area: Area, point: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
@@ -131,6 +122,7 @@ class _Checker:
         self.blocker_boxes = [shape for shape in blockers if isinstance(shape, Box)]
         self.blocker_rects = [rect for element in elements for rect in element.solids]
         self.blocker_rects += [shape for shape in blockers if isinstance(shape, Rect)]
+        self.blocker_set = RectSet.from_rects(self.blocker_rects)
         self.rects, self.accept = rects, accept
         # Pane arrays for the vectorised clearance test and corners for the coverage test.
         self.pane_center = np.array([p.rect.center for p in self.panes]).reshape(-1, 3)
@@ -168,7 +160,8 @@ class _Checker:
         """Indices of furniture items on the segment; -1 when frames or solid structure block it."""
         if self.solid_boxes.crossed_by(start, end).any():
             return [-1]
-        if any(_segment_hits_rect(start, end, rect) for rect in self.blocker_rects):
+        # The segment is the ray start + t (end - start), 0 < t <= 1.
+        if (self.blocker_set.hit_matrix(start, (end - start)[None]) <= 1.0).any():
             return [-1]
         return [int(i) for i in np.flatnonzero(self.item_boxes.crossed_by(start, end))]
 
@@ -404,21 +397,6 @@ def _sight_end(origin: np.ndarray, aim: np.ndarray, normal: np.ndarray, stop: fl
     return origin + max(0.0, (gap - stop) / gap if gap > 0 else 0.0) * (aim - origin)
 
 
-def _first_hit(point: np.ndarray, direction: np.ndarray, rects: list[Rect]) -> float:
-    """Distance along `direction` from `point` to the nearest of `rects` (inf if none)."""
-    nearest = np.inf
-    for rect in rects:
-        denominator = direction @ rect.normal
-        if abs(denominator) < 1e-12:
-            continue
-        t = ((rect.center - point) @ rect.normal) / denominator
-        if 1e-6 < t < nearest:
-            local = point + t * direction - rect.center
-            if abs(local @ rect.axis_u) <= rect.half_u and abs(local @ rect.axis_v) <= rect.half_v:
-                nearest = t
-    return nearest
-
-
 def _fallback(config: CameraConfig, check: _Checker, elements: list[GlassElement], fov: float) -> Placement:
     """Square on to the first pane's centre at up to 1 m (not past other glass or walls), or below
     it for ceiling-like glass; furniture in the way is removed."""
@@ -432,8 +410,9 @@ def _fallback(config: CameraConfig, check: _Checker, elements: list[GlassElement
     height = (band.lo + band.hi) / 2
     if abs(normal[1]) < 0.5:
         away = np.array([normal[0], 0.0, normal[2]]) / np.hypot(normal[0], normal[2])
-        others = [p.rect for p in check.panes if p is not pane] + check.blocker_rects
-        room = min(free_distance(check.areas, aim, away), 0.5 * _first_hit(aim, away, others))
+        others = RectSet.from_rects([p.rect for p in check.panes if p is not pane] + check.blocker_rects)
+        nearest_other = float(intersect_rays(others, aim, away, T_MIN).t)  # inf when nothing is hit
+        room = min(free_distance(check.areas, aim, away), 0.5 * nearest_other)
         distance = float(np.clip(min(1.0, 0.6 * room), 0.05, None))
         origin = aim + distance * away
     else:
