@@ -207,14 +207,6 @@ def transform_plane(transform, normal, offset):
     return new_normal, np.asarray(offset, dtype=np.float64) - new_normal @ transform[:3, 3]
 
 
-def plane_of_points(points):
-    """Exact plane (normal, offset) through the first three of a planar polygon's corners."""
-    points = np.asarray(points, dtype=np.float64)
-    normal = np.cross(points[1] - points[0], points[2] - points[0])
-    normal /= np.linalg.norm(normal)
-    return normal, -normal @ points[0]
-
-
 # ----------------------------------------------------------------------------- polygons
 
 

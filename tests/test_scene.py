@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from synthglass import geometry
-from synthglass.config import Range, load_family
+from synthglass.family_config import Range, load_family
 from synthglass.errors import UserError
 from synthglass.scene import (
     AreaLight,
@@ -225,6 +225,13 @@ def test_glass_is_in_front_of_the_camera_and_in_the_image(scenes):
         assert hits.mean() >= 0.01, (scene.info, hits.mean())
 
 
+def plane_through(corners):
+    """Exact plane (normal, offset) through the first three of a planar polygon's corners."""
+    normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    normal /= np.linalg.norm(normal)
+    return normal, -normal @ corners[0]
+
+
 def test_rows_of_panes_share_exactly_one_plane(scenes):
     rows = 0
     for scene in scenes:
@@ -234,7 +241,7 @@ def test_rows_of_panes_share_exactly_one_plane(scenes):
             planes = []
             for pane_id in element["panes"]:
                 corners = geometry.transform_points(world_to_camera, panes[pane_id].rect.corners())
-                normal, offset = geometry.canonical_plane(*geometry.plane_of_points(corners))
+                normal, offset = geometry.canonical_plane(*plane_through(corners))
                 planes.append(np.append(normal, offset))
             assert np.abs(np.array(planes) - planes[0]).max() < 1e-9
             rows += len(planes) >= 2

@@ -107,15 +107,6 @@ def gather_objects(obj, context: Context) -> list:
     return gathered
 
 
-def broadcast_object(obj, context: Context):
-    """Rank 0's `obj` on every process."""
-    if not context.distributed:
-        return obj
-    holder = [obj]
-    dist.broadcast_object_list(holder, src=0)
-    return holder[0]
-
-
 def barrier(context: Context) -> None:
     if context.distributed:
         dist.barrier()

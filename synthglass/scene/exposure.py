@@ -66,13 +66,6 @@ def sky_luminance(sky: SkyLight | None, directions: np.ndarray) -> np.ndarray:
     return per_row[row]
 
 
-def metered_log_average(camera: Camera, surfaces: list[Surface], panes: list[Pane], lights: list[Light],
-                        outer_panes: list[Pane] = ()) -> float:
-    """The estimated log-average linear radiance of the image at exposure 0 (before correction)."""
-    radiance = metered_radiance(camera, surfaces, panes, lights, outer_panes)
-    return float(np.exp(np.mean(np.log(np.maximum(radiance, _FLOOR)))))
-
-
 def _fibonacci_sphere(count: int) -> np.ndarray:
     """(count, 3) unit directions spread evenly over the sphere (deterministic)."""
     k = np.arange(count) + 0.5

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.config import Choice, FamilyConfig, PanesConfig, SkylightConfig
+from synthglass.family_config import Choice, FamilyConfig, PanesConfig, SkylightConfig
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
-from synthglass.scene.materials import Palette
 from synthglass.scene.room import (
     GlassElement, Wall, WallSlots, build_elements, glazed_grid, room_walls, split_wall,
 )
@@ -168,4 +167,4 @@ def build_skylight_scene(config: FamilyConfig, rng: np.random.Generator) -> Scen
     return finish_scene(config, streams, palette, glazing, site, "skylight")
 
 
-__all__ = ["Palette", "build_skylight_scene", "ceiling_glazing", "ceiling_pieces"]
+__all__ = ["build_skylight_scene", "ceiling_glazing", "ceiling_pieces"]

@@ -14,7 +14,7 @@ import numpy as np
 
 from synthglass import geometry
 from synthglass.raycast import RectSet, intersect_rays
-from synthglass.scene.types import AreaLight, Box, Camera, Pane, Rect, Surface
+from synthglass.scene.types import Box, Camera, Pane, Rect
 
 # Rays start on surfaces (shadow and bounce rays): hits nearer than this are the surface itself.
 T_MIN = 1e-6
@@ -116,9 +116,3 @@ def glass_view(camera: Camera, opaque: RectSet, panes: RectSet, plane_of_pane: n
     return GlassView(float(first_glass.mean()), float((in_front.sum(axis=1) >= 2).mean()),
                      int(len(np.unique(seen))))
 
-
-def scene_rects(surfaces: list[Surface], panes: list[Pane], lights) -> tuple[RectSet, RectSet, RectSet]:
-    """(opaque surfaces, panes, area lights) as rect sets; primitives index the given lists."""
-    lamps = [light.rect for light in lights if isinstance(light, AreaLight)]
-    return (RectSet.batched([s.shape for s in surfaces]), RectSet.batched(pane_shapes(panes)),
-            RectSet.batched(lamps))
