@@ -30,21 +30,21 @@ def main() -> int:
     parser.add_argument("--spp", type=int, default=4)
     parser.add_argument("--max-depth", type=int, default=12)
     args = parser.parse_args()
-    from synthglass.generate import _STATE, init_worker
+    from synthglass.render_worker import RenderWorker
     from synthglass.resources import scene_file
 
-    init_worker(str(scene_file(args.scene)), None, None)
+    worker = RenderWorker(str(scene_file(args.scene)), None, None)
     import mitsuba as mi
 
-    from synthglass.render.mitsuba import (GUIDE_AOVS, GUIDE_SPP, _pixel_means, reserve_scenes, specular_guides,
-                                           template_for)
+    from synthglass.render.mitsuba import GUIDE_AOVS, GUIDE_SPP, _pixel_means, reserve_scenes, specular_guides
     from synthglass.render.scene_spec import scene_spec
-    from synthglass.scene import build_scene, sample_rng
+    from synthglass.scene import build_scene
+    from synthglass.seeds import scene_rng
 
     width, height, spp = args.width, args.height, args.spp
-    scenes = [build_scene(_STATE.family, sample_rng(args.seed, i)) for i in range(args.n)]
-    reserve_scenes(scenes, width, height, spp, args.max_depth)
-    template = template_for(width, height, spp, args.max_depth)
+    scenes = [build_scene(worker.family, scene_rng(args.seed, i)) for i in range(args.n)]
+    template = worker.template
+    reserve_scenes(template, scenes, width, height, spp, args.max_depth)
     aov = mi.load_dict({"type": "aov", "aovs": GUIDE_AOVS})
     frozen = template.frozen("guides", specular_guides)
     load_start = os.getloadavg()
@@ -69,7 +69,7 @@ def main() -> int:
     print(f"load average (1/5/15 min) at start {' / '.join(f'{v:.2f}' for v in load_start)}, at end "
           f"{' / '.join(f'{v:.2f}' for v in load_end)}")
     print(f"\n{args.n - 2} scenes of `{args.scene}` after 2 warm-up scenes, {width}x{height}, {spp} spp, "
-          f"variant {_STATE.variant}\n")
+          f"variant {worker.variant}\n")
     print("| mi.render call (tracing) s | its kernel + read-back s | guides: aov (first hit) s | "
           "guides: specular chain, traced s | guides: specular chain, frozen s |")
     print("|---|---|---|---|---|")

@@ -77,7 +77,7 @@ def scene_key(scene, args) -> str:
     return digest.hexdigest()[:16]
 
 
-def reference_passes(scene, args, folder: Path, seed: int) -> tuple[list[np.ndarray], float]:
+def reference_passes(scene, args, folder: Path, seed: int, template) -> tuple[list[np.ndarray], float]:
     """The reference's 128-spp linear passes (cached one by one) and the seconds spent on new ones."""
     from synthglass.render.mitsuba import render_scene
 
@@ -87,7 +87,7 @@ def reference_passes(scene, args, folder: Path, seed: int) -> tuple[list[np.ndar
         if not path.is_file():
             start = time.perf_counter()
             linear = render_scene(scene, args.width, args.height, PASS_SPP, args.max_depth,
-                                  seed=(seed + 7919 * (k + 1)) % 2**32)["rgb_linear"]
+                                  seed=(seed + 7919 * (k + 1)) % 2**32, template=template)["rgb_linear"]
             seconds += time.perf_counter() - start
             np.save(folder / f".pass_{k:03d}.npy", linear)
             os.replace(folder / f".pass_{k:03d}.npy", path)
@@ -95,20 +95,20 @@ def reference_passes(scene, args, folder: Path, seed: int) -> tuple[list[np.ndar
     return passes, seconds
 
 
-def measure(scene, args, spp: int, seed: int, reference: np.ndarray, glass: np.ndarray) -> dict:
+def measure(scene, args, spp: int, seed: int, reference: np.ndarray, glass: np.ndarray, template) -> dict:
     """One image's seconds (wall), core-seconds (this process's CPU time, all its threads: less
     sensitive to other processes than wall time), PSNRs and firefly share, plain and denoised."""
     import mitsuba as mi
 
     from synthglass.render.denoise import denoise_hdr
-    from synthglass.render.mitsuba import _pixel_means, render_scene, specular_guides, template_for
+    from synthglass.render.mitsuba import _pixel_means, render_scene, specular_guides
     from synthglass.render.tonemap import tonemap_srgb8
 
     cpu = [time.process_time()]
-    rendered = render_scene(scene, args.width, args.height, spp, args.max_depth, seed=seed, guides=True)
+    rendered = render_scene(scene, args.width, args.height, spp, args.max_depth, seed=seed, guides=True,
+                            template=template)
     cpu.append(time.process_time())
     # The guide pass once more on its own, for its CPU time (render_scene times it only on the wall).
-    template = template_for(args.width, args.height, spp, args.max_depth)
     rays = template.frozen("guides", specular_guides)(template.scene, mi.UInt32(seed), args.width, args.height)
     [_pixel_means(values, args.width, args.height) for values in rays]
     cpu.append(time.process_time())
@@ -148,29 +148,32 @@ def main() -> int:
     spps = [int(s) for s in args.spp.split(",")]
     load_start = os.getloadavg()
 
-    from synthglass import config as family_config
-    from synthglass.generate import _STATE, init_worker, sample_seed
+    from synthglass import family_config
     from synthglass.labels import compute_labels
     from synthglass.render.denoise import denoise_hdr
     from synthglass.render.mitsuba import render_scene, reserve_scenes
     from synthglass.render.tonemap import tonemap_srgb8
+    from synthglass.render_worker import RenderWorker
     from synthglass.resources import scene_file
-    from synthglass.scene import build_scene, sample_rng
+    from synthglass.scene import build_scene
+    from synthglass.seeds import render_seed, scene_rng
 
-    init_worker(str(scene_file(families[0])), args.variant, None)
+    # Selects the variant; its template renders every image below (its family is not used).
+    worker = RenderWorker(str(scene_file(families[0])), args.variant, None)
+    template = worker.template
     cases = []  # (family, index, scene, seed, folder)
     for family in families:
         loaded = family_config.load_family(scene_file(family))
         for index in range(args.scenes):
-            scene = build_scene(loaded, sample_rng(args.seed, index))
+            scene = build_scene(loaded, scene_rng(args.seed, index))
             folder = args.cache / (f"{family}-{index}-s{args.seed}-{args.width}x{args.height}-"
                                    f"d{args.max_depth}-{scene_key(scene, args)}")
             folder.mkdir(parents=True, exist_ok=True)
-            cases.append((family, index, scene, sample_seed(args.seed, index), folder))
+            cases.append((family, index, scene, render_seed(args.seed, index), folder))
 
     references, reference_s = {}, {}
     for family, index, scene, seed, folder in cases:
-        passes, seconds = reference_passes(scene, args, folder, seed)
+        passes, seconds = reference_passes(scene, args, folder, seed, template)
         if seconds:
             reference_s[(family, index)] = seconds
         halves = [tonemap_srgb8(np.mean(passes[part::2], axis=0), 0.0) for part in (0, 1)]
@@ -185,24 +188,26 @@ def main() -> int:
     for spp in spps:
         todo = [case for case in cases if not (case[4] / f"row_{args.reference_spp}_{spp}.json").is_file()]
         if todo:
-            reserve_scenes([case[2] for case in todo], args.width, args.height, spp, args.max_depth)
+            reserve_scenes(template, [case[2] for case in todo], args.width, args.height, spp, args.max_depth)
             # Untimed: the first render compiles, the first two guide passes record their frozen
             # kernels (the first fill after a build changes sizes), the first denoise loads OIDN.
             for seed in (1, 2):
-                warm = render_scene(todo[0][2], args.width, args.height, spp, args.max_depth, seed=seed, guides=True)
+                warm = render_scene(todo[0][2], args.width, args.height, spp, args.max_depth, seed=seed, guides=True,
+                                    template=template)
                 denoise_hdr(warm["rgb_linear"], warm["albedo"], warm["normal"])
         for family, index, scene, seed, folder in cases:
             path = folder / f"row_{args.reference_spp}_{spp}.json"
             if not path.is_file():
                 reference, glass = references[(family, index)][:2]
-                path.write_text(json.dumps(measure(scene, args, spp, seed, reference, glass)))
+                path.write_text(json.dumps(measure(scene, args, spp, seed, reference, glass, template)))
                 print(f"{family} {index} {spp} spp done", file=sys.stderr, flush=True)
             rows[(family, index, spp)] = json.loads(path.read_text())
 
     load_end = os.getloadavg()
     lines = [
         f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, python "
-        f"{platform.python_version()}; variant {_STATE.variant}; date {datetime.datetime.now().isoformat(timespec='minutes')}",
+        f"{platform.python_version()}; variant {worker.variant}; "
+        f"date {datetime.datetime.now().isoformat(timespec='minutes')}",
         f"command: python benchmarks/quality.py {' '.join(sys.argv[1:])}",
         f"load average (1/5/15 min) at start {' / '.join(f'{v:.2f}' for v in load_start)}, at end "
         f"{' / '.join(f'{v:.2f}' for v in load_end)}; 1-min load over the measured renders "

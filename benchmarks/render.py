@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from synthglass import config as family_config, resources
-from synthglass.generate import RenderSettings, init_worker, render_sample
+from synthglass import resources
+from synthglass.render_worker import RenderSettings, RenderWorker
 
 
 def main() -> int:
@@ -39,25 +39,23 @@ def main() -> int:
     rows = []
     for name in args.scene or ["default"]:
         scene_file = resources.scene_file(name)
-        init_worker(str(scene_file), args.variant, None)
-        from synthglass.generate import _STATE
-
-        family_config.load_family(scene_file)
+        worker = RenderWorker(str(scene_file), args.variant, None)
         out = Path(tempfile.mkdtemp(prefix="synthglass-bench-"))
         try:
             records = []
             for index in range(args.n + 1):
                 start = time.perf_counter()
-                record = render_sample(str(out), index, 0, settings, "benchmark")
+                record = worker.render_sample(str(out), index, 0, settings, "benchmark")
                 record["timings"]["total_s"] = time.perf_counter() - start
                 records.append(record)
         finally:
+            worker.close()
             shutil.rmtree(out, ignore_errors=True)
         for label, chosen in (("first (compiles)", records[:1]), (f"mean of next {args.n}", records[1:])):
             t = {k: float(np.mean([r["timings"].get(k, 0.0) for r in chosen])) for k in
                  ("template_s", "build_s", "load_s", "render_s", "labels_s", "write_s", "total_s")}
             rows.append((scene_file.stem, label, t))
-        variant = _STATE.variant
+        variant = worker.variant
     print(f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}; variant {variant}; date {datetime.date.today()}")
     print(f"command: python benchmarks/render.py {' '.join(sys.argv[1:])}")

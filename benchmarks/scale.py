@@ -12,12 +12,13 @@ start-up), the whole command's wall time and CPU utilisation (user + system seco
 and its worker processes over wall seconds times cores). A `cuda_ad_rgb` row is added when a CUDA
 driver is present and the variant works; otherwise the table says that no GPU was available.
 
-Soak (`--soak N`): N samples in one fresh process through the job's own `render_sample` (one
-worker renders in-process, as `synthglass render --workers 1` does), reporting resident memory
-(VmRSS) at start, after a warm-up and at the end, its growth per 100 samples after the warm-up,
-and the Dr.Jit kernels launched per sample that were not in the in-memory cache (loaded from the
-disk cache or compiled) and compiled from scratch, with the compile seconds. `--flush-kernel-cache`
-empties Dr.Jit's in-memory kernel cache after every sample (to measure what that changes).
+Soak (`--soak N`): N samples in one fresh process through the job's own
+`RenderWorker.render_sample` (one worker renders in-process, as `synthglass render --workers 1`
+does), reporting resident memory (VmRSS) at start, after a warm-up and at the end, its growth per
+100 samples after the warm-up, and the Dr.Jit kernels launched per sample that were not in the
+in-memory cache (loaded from the disk cache or compiled) and compiled from scratch, with the
+compile seconds. `--flush-kernel-cache` empties Dr.Jit's in-memory kernel cache after every
+sample (to measure what that changes).
 The machine's load average is printed: other processes share the cores.
 """
 
@@ -161,10 +162,10 @@ def soak_child(args) -> dict:
     import drjit as dr
 
     from synthglass import resources
-    from synthglass.generate import RenderSettings, _STATE, init_worker, render_sample
+    from synthglass.render_worker import RenderSettings, RenderWorker
 
     scene_file = resources.scene_file(args.scene)
-    init_worker(str(scene_file), args.variant, None)
+    worker = RenderWorker(str(scene_file), args.variant, None)
     settings = RenderSettings(width=args.soak_width, height=args.soak_height, spp=args.soak_spp,
                               denoise=args.denoise)
     dr.set_flag(dr.JitFlag.KernelHistory, True)
@@ -175,7 +176,7 @@ def soak_child(args) -> dict:
     try:
         for index in range(args.soak):
             began = time.perf_counter()
-            render_sample(str(out), index, args.seed, settings, "soak")
+            worker.render_sample(str(out), index, args.seed, settings, "soak")
             seconds = time.perf_counter() - began
             kernels = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
             if args.flush_kernel_cache:
@@ -191,7 +192,7 @@ def soak_child(args) -> dict:
             })
     finally:
         shutil.rmtree(out, ignore_errors=True)
-    return {"variant": _STATE.variant, "start_mb": start_mb, "records": records,
+    return {"variant": worker.variant, "start_mb": start_mb, "records": records,
             "elapsed_s": time.perf_counter() - start}
 
 

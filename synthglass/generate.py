@@ -1,5 +1,9 @@
 """The render job: sample index -> seed -> scene -> render -> labels -> sample folder.
 
+This module runs a job: the run folder, shards, locks, resume, retries, and the processes that
+render (in this process, a local worker pool, or Ray actors), each holding one
+`render_worker.RenderWorker`, which renders one sample at a time.
+
 A run folder holds `config.yaml` (the resolved configuration; a rerun with another one is refused),
 one folder per finished sample (written under a temporary name, then renamed, so a sample folder
 exists only when complete), and per job `manifest-<shard>.jsonl` / `failures-<shard>.jsonl`
@@ -10,26 +14,21 @@ overlap, and a killed job resumes by rendering what is missing.
 
 from __future__ import annotations
 
-import errno
 import json
 import os
 import shutil
 import socket
 import sys
 import time
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import yaml
 
-from synthglass import __version__
 from synthglass.errors import UserError
+from synthglass.formats.native import FORMAT
+from synthglass.render_worker import TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker
 from synthglass.worker_pool import WorkersLost
-
-FORMAT = "synthglass/1"
-INTEGRATOR = "volpath"
 
 
 @dataclass(frozen=True)
@@ -59,30 +58,6 @@ class Shard:
 
 
 @dataclass
-class RenderSettings:
-    """What decides the pixels of a sample besides the scene (all part of the run's identity)."""
-
-    width: int = 630
-    height: int = 504
-    spp: int = 16  # with denoising: BENCHMARKS.md, "Denoising"
-    max_depth: int = 12
-    save_scene: bool = False
-    denoise: bool = True  # Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched)
-
-    def validate(self) -> None:
-        if self.width < 16 or self.height < 16:
-            raise UserError(f"--width and --height must be at least 16, got {self.width}x{self.height}")
-        if self.spp < 1:
-            raise UserError(f"--spp must be at least 1, got {self.spp}")
-        if self.max_depth < 2:
-            raise UserError(f"--max-depth must be at least 2 (light must pass glass), got {self.max_depth}")
-        if self.denoise:
-            from synthglass.render.denoise import require_denoiser
-
-            require_denoiser()
-
-
-@dataclass
 class RenderJob:
     """One invocation of `synthglass render`."""
 
@@ -102,14 +77,10 @@ class RenderJob:
     stall_timeout: float | None = None  # seconds without a result before a worker counts as stalled
 
 
-def sample_seed(run_seed: int, index: int) -> int:
-    """The renderer's 32-bit seed of sample `index` (independent of the scene builder's stream)."""
-    return int(np.random.SeedSequence([run_seed, index, 1]).generate_state(1)[0])
-
-
 def run_config(job: RenderJob, family) -> dict:
     """The resolved configuration saved as config.yaml; its hash identifies the run."""
-    from synthglass import config as family_config
+    from synthglass import family_config
+    from synthglass.render.scene_spec import INTEGRATOR
 
     return {
         "format": FORMAT,
@@ -128,16 +99,15 @@ def run_config(job: RenderJob, family) -> dict:
 
 
 def config_hash(config: dict) -> str:
-    import hashlib
+    from synthglass.identity import config_digest
 
-    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
+    return config_digest(config, compact=False)  # the spelling every run's meta.json records
 
 
 def _differences(old, new, prefix: str = "") -> list[str]:
-    if isinstance(old, dict) and isinstance(new, dict):
-        keys = sorted(set(old) | set(new), key=str)
-        return [d for k in keys for d in _differences(old.get(k), new.get(k), f"{prefix}{k}.")]
-    return [] if old == new else [f"{prefix[:-1]}: {old!r} in the run, {new!r} now"]
+    from synthglass.identity import differences
+
+    return [f"{key}: {was!r} in the run, {now!r} now" for key, was, now in differences(old, new, prefix)]
 
 
 def prepare_run_folder(out: Path, config: dict) -> None:
@@ -168,233 +138,6 @@ def finished_indices(out: Path) -> set[int]:
     if not out.is_dir():
         return set()
     return {int(p.name) for p in out.iterdir() if p.is_dir() and len(p.name) == 6 and p.name.isdigit()}
-
-
-# ----------------------------------------------------------------------------- one sample
-
-
-@dataclass
-class _WorkerState:
-    family: object = None
-    family_key: str = ""
-    variant: str = ""
-    reserved: tuple | None = None  # the render settings the template was sized for
-    warmup_scenes: int = 0
-
-
-# Before its first sample a process sizes its Mitsuba template (render/template.py) for this many
-# scenes of its family, drawn from a fixed seed: every process of every run of the family then
-# builds the same template, compiles its kernels once (or finds them in Dr.Jit's disk cache), and
-# rarely has to grow it. Scene building is cheap next to one kernel compilation.
-TEMPLATE_WARMUP_SCENES = 32
-TEMPLATE_WARMUP_SEED = 0
-
-
-_STATE = _WorkerState()
-
-
-def init_worker(scene_file: str, variant: str | None, threads: int | None,
-                warmup_scenes: int = TEMPLATE_WARMUP_SCENES) -> None:
-    """Load the family and select the Mitsuba variant once per process; warmup_scenes: scenes to
-    size the render template for before the first sample (fewer for short runs)."""
-    from synthglass import config as family_config
-    from synthglass.render.variant import select_variant
-
-    _STATE.family = family_config.load_family(Path(scene_file))
-    _STATE.family_key = scene_file
-    _STATE.reserved = None
-    _STATE.warmup_scenes = int(warmup_scenes)
-    _STATE.variant = select_variant(variant, threads=threads)
-
-
-def render_sample(out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
-    """Render, label and write sample `index` into `out`; returns its manifest record."""
-    from synthglass.formats import native
-    from synthglass.labels import compute_labels
-    from synthglass.render.mitsuba import render_scene
-    from synthglass.scene import build_scene, sample_rng
-
-    out_dir = Path(out)
-    final = out_dir / f"{index:06d}"
-    timings = {}
-    film = (settings.width, settings.height, settings.spp, settings.max_depth)
-    if _STATE.reserved != film:
-        start = time.perf_counter()
-        _reserve_template(film)
-        timings["template_s"] = time.perf_counter() - start
-    start = time.perf_counter()
-    scene = build_scene(_STATE.family, sample_rng(seed, index))
-    timings["build_s"] = time.perf_counter() - start
-
-    rendered = render_scene(
-        scene, settings.width, settings.height, settings.spp, settings.max_depth,
-        seed=sample_seed(seed, index), guides=settings.denoise,
-    )
-    timings.update(rendered.get("timings", {}))
-    rgb, linear = rendered["rgb"], rendered["rgb_linear"]
-    if settings.denoise:
-        from synthglass.render.denoise import denoise_hdr
-        from synthglass.render.tonemap import tonemap_srgb8
-
-        start = time.perf_counter()
-        linear = denoise_hdr(linear, rendered["albedo"], rendered["normal"])
-        rgb = tonemap_srgb8(linear, 0.0)
-        timings["denoise_s"] = time.perf_counter() - start
-
-    start = time.perf_counter()
-    labels = compute_labels(scene, settings.width, settings.height)
-    timings["labels_s"] = time.perf_counter() - start
-
-    # Sensor effects act on the RGB only, from their own (seed, index) stream; labels are done.
-    from synthglass.sensor import apply_sensor, sensor_active, sensor_config_for, sensor_rng
-
-    sensor_record = {}
-    sensor = sensor_config_for(_STATE.family, scene)
-    if sensor_active(sensor):
-        start = time.perf_counter()
-        # The camera sees the final radiance: the denoised HDR image or the path tracer's.
-        sensor_rgb, sensor_record = apply_sensor(linear, sensor, sensor_rng(seed, index), float(labels.K[0, 0]))
-        if sensor_record:  # effects all skipped by their probabilities: keep the clean bytes
-            rgb = sensor_rgb
-        timings["sensor_s"] = time.perf_counter() - start
-
-    start = time.perf_counter()
-    temporary = out_dir / f".tmp-{index:06d}-{socket.gethostname()}-{os.getpid()}"
-    if temporary.exists():
-        shutil.rmtree(temporary)
-    temporary.mkdir()
-    try:
-        camera = {
-            "K": labels.K.tolist(),
-            "width": settings.width,
-            "height": settings.height,
-            "world_to_camera": labels.world_to_camera.tolist(),
-            "fov_x_deg": float(scene.camera.fov_x_deg),
-        }
-        meta = {
-            "format": FORMAT,
-            "index": index,
-            "seed": seed,
-            "scene": scene.family,
-            "config_sha256": config_sha256,
-            "render": {
-                "integrator": INTEGRATOR,
-                "spp": settings.spp,
-                "max_depth": settings.max_depth,
-                "width": settings.width,
-                "height": settings.height,
-                "sample_seed": sample_seed(seed, index),
-                "exposure_ev": float(scene.exposure_ev),
-                "denoise": settings.denoise,
-            },
-            "lighting": scene.lighting,
-            "environment": scene.environment,
-            "sensor": sensor_record,
-            "info": scene.info,
-            "versions": {"synthglass": __version__, "format": FORMAT},
-        }
-        native.write_sample(
-            temporary,
-            rgb=rgb,
-            instances=labels.instances,
-            glass_depth=labels.glass_depth,
-            scene_depth=labels.scene_depth,
-            centerness=labels.centerness,
-            planes=labels.planes,
-            camera=camera,
-            meta=meta,
-        )
-        if settings.save_scene:
-            from synthglass.render.scene_xml import write_scene_xml
-
-            write_scene_xml(
-                scene, temporary, settings.width, settings.height, settings.spp, settings.max_depth,
-                sample_seed(seed, index),
-            )
-        _fsync_tree(temporary)
-        try:
-            os.rename(temporary, final)
-        except OSError:
-            if not final.is_dir():
-                raise
-            # Another job finished the same sample first; its bytes are the same as ours.
-            shutil.rmtree(temporary)
-        _fsync_dir(out_dir)
-    except BaseException:
-        shutil.rmtree(temporary, ignore_errors=True)
-        raise
-    timings["write_s"] = time.perf_counter() - start
-    return {
-        "index": index,
-        "variant": _STATE.variant,
-        "host": socket.gethostname(),
-        "pid": os.getpid(),
-        "panes_visible": int(sum(1 for p in labels.planes if p["pixels"] > 0)),
-        "timings": {k: round(float(v), 4) for k, v in timings.items()},
-    }
-
-
-def _reserve_template(film: tuple) -> None:
-    from synthglass.render.mitsuba import reserve_scenes
-    from synthglass.scene import build_scene, sample_rng
-
-    scenes = []
-    for i in range(_STATE.warmup_scenes):
-        try:
-            scenes.append(build_scene(_STATE.family, sample_rng(TEMPLATE_WARMUP_SEED, i)))
-        except Exception:  # a scene that cannot be built only leaves the template smaller
-            continue
-    reserve_scenes(scenes, *film)
-    _STATE.reserved = film
-
-
-def _fsync_tree(folder: Path) -> None:
-    for path in folder.rglob("*"):
-        if path.is_file():
-            with open(path, "rb") as handle:
-                os.fsync(handle.fileno())
-    _fsync_dir(folder)
-
-
-def _fsync_dir(folder: Path) -> None:
-    descriptor = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
-
-
-def safe_render_sample(out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
-    """render_sample, with an exception turned into a failure record (so a worker survives it)."""
-    try:
-        return render_sample(out, index, seed, settings, config_sha256)
-    except Exception as error:  # noqa: BLE001 - recorded and retried by the job
-        if _is_disk_full(error):
-            # No point in trying the next sample; render_sample already removed its partial folder.
-            return {"index": index, "fatal": f"no space left on the device writing {out}"}
-        return _failure_record(index, error)
-
-
-def _is_disk_full(error: BaseException) -> bool:
-    """ENOSPC/EDQUOT, also when a library (OpenEXR) reports it as a RuntimeError message."""
-    if isinstance(error, OSError) and error.errno in (errno.ENOSPC, errno.EDQUOT):
-        return True
-    return "No space left on device" in str(error) or "Disk quota exceeded" in str(error)
-
-
-def _lost_worker_record(task: tuple, reason: str) -> dict:
-    """The failure record of a sample whose worker process died or stalled under it."""
-    index = task[1]
-    return {"index": index, "error": f"{reason} while rendering sample {index}", "host": socket.gethostname()}
-
-
-def _failure_record(index: int, error: BaseException) -> dict:
-    return {
-        "index": index,
-        "error": f"{error.__class__.__name__}: {error}",
-        "traceback": traceback.format_exc(limit=8),
-        "host": socket.gethostname(),
-    }
 
 
 # ----------------------------------------------------------------------------- the job
@@ -438,14 +181,14 @@ class _RunLock:
 
 def _remove_stale_temporaries(out: Path) -> None:
     """Delete half-written samples of dead jobs on this host (ours are named by host and pid)."""
+    from synthglass.formats.native import temporary_folders
+
     host = socket.gethostname()
-    for path in out.glob(".tmp-*"):
-        parts = path.name.split("-")
-        pid_text = parts[-1]
-        if "-".join(parts[2:-1]) != host or not pid_text.isdigit():
+    for path, writer_host, pid in temporary_folders(out):
+        if writer_host != host or pid is None:
             continue
         try:
-            os.kill(int(pid_text), 0)
+            os.kill(pid, 0)
         except ProcessLookupError:
             shutil.rmtree(path, ignore_errors=True)
         except PermissionError:
@@ -461,7 +204,7 @@ def _append_jsonl(path: Path, record: dict) -> None:
 
 def validate_job(job: RenderJob):
     """Check everything about a job before anything is written; returns the loaded family."""
-    from synthglass import config as family_config
+    from synthglass import family_config
 
     if job.n < 1:
         raise UserError(f"--n must be at least 1, got {job.n}")
@@ -551,42 +294,55 @@ def _render_indices(job, variant, threads, todo, sha, manifest, failures_file) -
     return pending
 
 
+def _lost_worker_record(task: tuple, reason: str) -> dict:
+    """The failure record of a sample whose worker process died or stalled under it."""
+    index = task[1]
+    return {"index": index, "error": f"{reason} while rendering sample {index}", "host": socket.gethostname()}
+
+
 class _executor:
     """Context manager yielding `submit(list of arg tuples) -> iterator of records`.
 
-    Workers are spawned processes (worker_pool.py), each with cores/K render threads, recycled
-    after `job.samples_per_worker` samples so that memory stays flat in long runs, and watched:
-    a worker that dies or stalls costs its sample one attempt, never a hang. A single worker with
-    no more than that many samples renders in this process (no start-up cost).
+    Each process that renders holds one RenderWorker. Locally those are spawned processes
+    (worker_pool.py), each with cores/K render threads, recycled after `job.samples_per_worker`
+    samples so that memory stays flat in long runs, and watched: a worker that dies or stalls costs
+    its sample one attempt, never a hang. A single worker with no more than that many samples
+    renders in this process (no start-up cost). With Ray, each worker is a Ray actor.
     """
 
     def __init__(self, job: RenderJob, variant: str, threads: int, count: int):
-        self.job, self.variant, self.threads, self.count, self.pool = job, variant, threads, count, None
+        self.job, self.variant, self.threads, self.count = job, variant, threads, count
+        self.pool = self.in_process = None
+        self.started_ray = False
+        # A short run sizes its template for as many scenes as it renders, at most.
+        self.warmup = min(TEMPLATE_WARMUP_SCENES, count)
 
     def __enter__(self):
         if self.job.backend == "ray":
             return self._enter_ray()
-        # A short run sizes its template for as many scenes as it renders, at most.
-        warmup = min(TEMPLATE_WARMUP_SCENES, self.count)
+        worker_args = (str(self.job.scene_file), self.variant, self.threads, self.warmup)
         if self.job.workers == 1 and self.count <= self.job.samples_per_worker:
-            init_worker(str(self.job.scene_file), self.variant, self.threads, warmup)
-            return lambda tasks: (safe_render_sample(*task) for task in tasks)
+            self.in_process = RenderWorker(*worker_args)
+            return lambda tasks: (self.in_process.render_safely(*task) for task in tasks)
         from synthglass.worker_pool import StallRule, WorkerPool
 
         self.pool = WorkerPool(
             workers=self.job.workers,
-            function=safe_render_sample,
+            function=RenderWorker.render_safely,
             on_lost=_lost_worker_record,
-            initializer=init_worker,
-            initargs=(str(self.job.scene_file), self.variant, self.threads, warmup),
+            make_worker=RenderWorker,
+            worker_args=worker_args,
             tasks_per_worker=self.job.samples_per_worker,
             stall=StallRule(fixed_s=self.job.stall_timeout),
         )
         return self.pool.run
 
     def _enter_ray(self):
-        """Sample indices as Ray tasks; each Ray worker process loads the family once."""
+        """Samples handed to Ray actors, one RenderWorker each, as many as the cluster's CPUs
+        hold at `threads` each (and no more than there are samples)."""
         ray = import_ray()
+        from ray.util import ActorPool
+
         if not ray.is_initialized():
             if self.job.ray_address:
                 ray.init(address=self.job.ray_address, log_to_driver=False)
@@ -594,22 +350,24 @@ class _executor:
                 ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
             self.started_ray = True
         threads = self.job.threads or 1
-        remote = ray.remote(num_cpus=threads, max_retries=0)(_ray_render_sample)
-        scene_file, variant = str(self.job.scene_file.resolve()), self.variant
-        warmup = min(TEMPLATE_WARMUP_SCENES, self.count)
+        actors = max(1, min(self.count, int(ray.cluster_resources().get("CPU", 1) // threads)))
+        worker = ray.remote(num_cpus=threads)(RenderWorker)
+        # Paths as the actors see them: they need not share this process's working directory.
+        scene_file = str(self.job.scene_file.resolve())
+        pool = ActorPool([worker.remote(scene_file, self.variant, threads, self.warmup) for _ in range(actors)])
 
         def submit(tasks):
-            pending = [remote.remote(scene_file, variant, threads, warmup, *task) for task in tasks]
-            while pending:
-                ready, pending = ray.wait(pending, num_returns=1)
-                yield ray.get(ready[0])
+            resolved = [(str(Path(out).resolve()), *rest) for out, *rest in tasks]
+            return pool.map_unordered(lambda actor, task: actor.render_safely.remote(*task), resolved)
 
         return submit
 
     def __exit__(self, *exc_info):
+        if self.in_process is not None:
+            self.in_process.close()
         if self.pool is not None:
             self.pool.close()
-        if getattr(self, "started_ray", False):
+        if self.started_ray:
             import_ray().shutdown()
 
 
@@ -619,10 +377,3 @@ def import_ray():
     except ImportError:
         raise UserError("--backend ray needs Ray: pip install 'synthglass[ray]'") from None
     return ray
-
-
-def _ray_render_sample(scene_file, variant, threads, warmup, out, index, seed, settings, config_sha256):
-    """A Ray task: one sample, with the worker process set up on its first task."""
-    if _STATE.family_key != scene_file:
-        init_worker(scene_file, variant, threads, warmup)
-    return safe_render_sample(str(Path(out).resolve()), index, seed, settings, config_sha256)

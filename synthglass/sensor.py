@@ -5,8 +5,8 @@ value tone mapping clips to white): vignetting and blur (the lens), shot and rea
 sensor), white-balance gains (the image processor); then the sRGB curve and 8 bits
 (render.tonemap), then an optional JPEG encode/decode (Pillow). Labels never pass through here.
 
-Every random quantity is drawn from the sample's own generator (`sensor_rng`, distinct from the
-scene builder's and the renderer's streams). Each effect draws from its own child stream, so
+Every random quantity is drawn from the sample's own generator (`seeds.sensor_rng`, distinct from
+the scene builder's and the renderer's streams). Each effect draws from its own child stream, so
 switching one effect off leaves the others' draws unchanged. With every effect off (or
 `enabled: false`) the result is `tonemap_srgb8(linear)`, byte for byte the clean render.
 """
@@ -18,25 +18,17 @@ import math
 
 import numpy as np
 
-from synthglass.config import REAL_FOV_X_DEG, FamilyConfig, SensorConfig
+from synthglass.family_config import REAL_FOV_X_DEG, FamilyConfig, SensorConfig
 from synthglass.render.tonemap import tonemap_srgb8
 
 __all__ = [
     "EFFECTS", "SensorConfig", "add_noise", "apply_blur", "apply_sensor", "apply_vignetting",
     "apply_white_balance", "draw_sensor_parameters", "jpeg_round_trip", "sensor_active",
-    "sensor_config_for", "sensor_rng", "vignetting_gain",
+    "sensor_config_for", "vignetting_gain",
 ]
 
 # The effects in the order they act; also the order of the child streams (do not reorder).
 EFFECTS = ("vignetting", "blur", "noise", "white_balance", "jpeg")
-
-# Third entropy word of the sensor stream: the builder uses [seed, index], the renderer [seed, index, 1].
-_SENSOR_STREAM = 2
-
-
-def sensor_rng(run_seed: int, index: int) -> np.random.Generator:
-    """The sensor effects' generator of sample `index`: `SeedSequence([run_seed, index, 2])`."""
-    return np.random.default_rng(np.random.SeedSequence([int(run_seed), int(index), _SENSOR_STREAM]))
 
 
 def sensor_config_for(family: FamilyConfig, scene) -> SensorConfig:
@@ -158,7 +150,7 @@ def apply_sensor(
     """The camera's 8-bit image of an exposed linear render, and what was applied.
 
     linear: (H, W, 3) float32 linear RGB (the render's `rgb_linear`: exposure applied, finite).
-    rng: the sample's `sensor_rng` (consumed). focal_px: fx of the image in pixels for the
+    rng: the sample's `seeds.sensor_rng` (consumed). focal_px: fx of the image in pixels for the
     vignetting shape (default: the real camera's field of view at this width).
     Returns rgb (H, W, 3) uint8 sRGB and a JSON-ready record of the drawn parameters
     (`draw_sensor_parameters` keys; {} when nothing was applied, and then rgb is exactly

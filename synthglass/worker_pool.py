@@ -1,11 +1,11 @@
 """Render worker processes that are recycled, watched, and never hang the job.
 
-Each worker is a spawned process (Mitsuba is not fork-safe) that sets itself up once, then renders
-one task at a time handed to it over its own pipe, and exits after `tasks_per_worker` tasks so that
-a long job's memory stays flat; the pool starts its replacement. The pool hands out tasks itself
-instead of using `concurrent.futures.ProcessPoolExecutor(max_tasks_per_child=...)`, which deadlocks
-when a worker retires while tasks are queued (CPython issue 115634, 3.11 and 3.12) and does not
-exist on 3.10.
+Each worker is a spawned process (Mitsuba is not fork-safe) that sets itself up once (its
+`make_worker` object), then renders one task at a time handed to it over its own pipe, and exits
+after `tasks_per_worker` tasks so that a long job's memory stays flat; the pool starts its
+replacement. The pool hands out tasks itself instead of using
+`concurrent.futures.ProcessPoolExecutor(max_tasks_per_child=...)`, which deadlocks when a worker
+retires while tasks are queued (CPython issue 115634, 3.11 and 3.12) and does not exist on 3.10.
 
 What the job sees of a worker that is lost is a failure record for the task it held:
 - it died (killed, crashed, out of memory): its exit status is known from its process sentinel;
@@ -53,13 +53,12 @@ class StallRule:
         return f"{self.limit(slowest_s):.0f} s (max of {self.floor_s:g} s and {self.factor:g}x the slowest sample)"
 
 
-def _worker_main(connection, initializer, initargs, function, tasks_per_worker: int) -> None:
+def _worker_main(connection, make_worker, worker_args, function, tasks_per_worker: int) -> None:
     """A worker: set up, say ready, then run tasks until told to stop or the quota is reached."""
     # The job decides when workers stop; Ctrl-C in the terminal reaches the job alone.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_the_job()
-    if initializer is not None:
-        initializer(*initargs)
+    state = () if make_worker is None else (make_worker(*worker_args),)
     connection.send(("ready", None))
     for _ in range(tasks_per_worker):
         try:
@@ -68,7 +67,7 @@ def _worker_main(connection, initializer, initargs, function, tasks_per_worker: 
             return
         if task is None:
             return
-        connection.send(("result", function(*task)))
+        connection.send(("result", function(*state, *task)))
 
 
 def _die_with_the_job() -> None:
@@ -109,15 +108,20 @@ class _Worker:
 
 class WorkerPool:
     """`run(tasks)` yields `function(*task)` for every task (in completion order), or
-    `on_lost(task, reason)` for a task whose worker was lost."""
+    `on_lost(task, reason)` for a task whose worker was lost.
+
+    With `make_worker`, each worker process first makes its own object `make_worker(*worker_args)`
+    (what it holds from task to task, e.g. a loaded scene family) and runs `function(that object,
+    *task)`. Everything passed here must pickle: workers are spawned.
+    """
 
     def __init__(
         self,
         workers: int,
         function: Callable,
         on_lost: Callable[[tuple, str], object],
-        initializer: Callable | None = None,
-        initargs: tuple = (),
+        make_worker: Callable | None = None,
+        worker_args: tuple = (),
         tasks_per_worker: int = 50,
         stall: StallRule = StallRule(),
         max_losses: int = 3,
@@ -125,7 +129,7 @@ class WorkerPool:
         if workers < 1 or tasks_per_worker < 1:
             raise ValueError("need at least one worker and one task per worker")
         self.size, self.function, self.on_lost = workers, function, on_lost
-        self.initializer, self.initargs = initializer, initargs
+        self.make_worker, self.worker_args = make_worker, worker_args
         self.tasks_per_worker, self.stall, self.max_losses = tasks_per_worker, stall, max_losses
         self.context = multiprocessing.get_context("spawn")
         self.workers: list[_Worker] = []
@@ -152,7 +156,7 @@ class WorkerPool:
         self.workers = []
 
     def _start(self) -> None:
-        args = (self.initializer, self.initargs, self.function, self.tasks_per_worker)
+        args = (self.make_worker, self.worker_args, self.function, self.tasks_per_worker)
         self.workers.append(_Worker(self.context, args))
         self.started += 1
 

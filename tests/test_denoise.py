@@ -129,12 +129,15 @@ def test_replayed_guides_equal_traced_ones(mitsuba_variant):
     """The frozen guide pass of a warm template gives what tracing it afresh gives, scene after scene."""
     import mitsuba as mi
 
-    from synthglass.render.mitsuba import _pixel_means, render_scene, specular_guides, template_for
+    from synthglass.render.mitsuba import _pixel_means, render_scene, specular_guides
+    from synthglass.render.template import SceneTemplate
     from tests.conftest import make_room_scene
 
+    template = SceneTemplate()
     scenes = [make_room_scene(), make_room_scene(with_pane=False), make_room_scene(wall_color=(0.2, 0.4, 0.6))]
     for seed, scene in enumerate(scenes):
-        rendered = render_scene(scene, 40, 32, 1, 6, seed=seed, guides=True)
-        traced = specular_guides(template_for(40, 32, 1, 6).scene, mi.UInt32(seed), 40, 32)
+        rendered = render_scene(scene, 40, 32, 1, 6, seed=seed, guides=True, template=template)
+        traced = specular_guides(template.scene, mi.UInt32(seed), 40, 32)
         np.testing.assert_array_equal(rendered["albedo"], _pixel_means(traced[0], 40, 32))
         np.testing.assert_array_equal(rendered["normal"], _pixel_means(traced[1], 40, 32))
+    template.close()

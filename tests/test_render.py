@@ -29,12 +29,17 @@ W, H = TINY_WIDTH, TINY_HEIGHT
 
 @pytest.fixture(scope="module")
 def render(mitsuba_variant):
+    """render_scene through one template for the module, as a render worker keeps one."""
     from synthglass.render.mitsuba import render_scene
+    from synthglass.render.template import SceneTemplate
+
+    template = SceneTemplate()
 
     def run(scene, spp=TINY_SPP, seed=1, width=W, height=H, **kwargs):
-        return render_scene(scene, width, height, spp, TINY_MAX_DEPTH, seed, **kwargs)
+        return render_scene(scene, width, height, spp, TINY_MAX_DEPTH, seed, template=template, **kwargs)
 
-    return run
+    yield run
+    template.close()
 
 
 @pytest.fixture(scope="module")

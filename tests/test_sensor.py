@@ -14,13 +14,14 @@ import pytest
 import yaml
 from PIL import Image
 
-from synthglass.config import FamilyConfig, IntRange, MixMember, Range, SensorConfig, load_family
+from synthglass.family_config import FamilyConfig, IntRange, MixMember, Range, SensorConfig, load_family
 from synthglass.errors import UserError
 from synthglass.render.tonemap import srgb_to_linear, tonemap_srgb8
 from synthglass.sensor import (
     EFFECTS, add_noise, apply_blur, apply_sensor, draw_sensor_parameters, jpeg_round_trip,
-    sensor_active, sensor_config_for, sensor_rng, vignetting_gain,
+    sensor_active, sensor_config_for, vignetting_gain,
 )
+from synthglass.seeds import sensor_rng
 
 DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "scenes" / "default.yaml"
 ALL_OFF = SensorConfig(vignetting=False, blur=False, noise=False, white_balance=False, jpeg=False)
@@ -79,12 +80,12 @@ def test_effects_are_deterministic_per_seed_and_index():
 
 
 def test_sensor_stream_differs_from_the_builder_and_renderer_streams():
-    from synthglass.generate import sample_seed
     from synthglass.scene import sample_rng
+    from synthglass.seeds import render_seed
 
     ours = sensor_rng(7, 3).integers(0, 2**32, 4)
     assert not np.array_equal(ours, sample_rng(7, 3).integers(0, 2**32, 4))
-    assert sample_seed(7, 3) not in ours
+    assert render_seed(7, 3) not in ours
 
 
 def test_switching_one_effect_off_keeps_the_other_draws():
@@ -265,17 +266,17 @@ def test_labels_are_byte_identical_with_the_sensor_on_and_off(runs):
 
 
 def test_switches_off_give_the_clean_render_of_the_job(runs):
-    from synthglass.generate import sample_seed
     from synthglass.render.denoise import denoised_srgb8
     from synthglass.render.mitsuba import render_scene
     from synthglass.render.variant import select_variant
     from synthglass.scene import build_scene, sample_rng
+    from synthglass.seeds import render_seed
 
     scene_file, run = runs["off"]
     select_variant(None, threads=os.cpu_count() or 1)  # as the job: one worker, all cores
     scene = build_scene(load_family(scene_file), sample_rng(5, 0))
     # The job's clean image: the render, denoised (the default).
-    clean = denoised_srgb8(render_scene(scene, 64, 48, 2, 12, seed=sample_seed(5, 0), guides=True))
+    clean = denoised_srgb8(render_scene(scene, 64, 48, 2, 12, seed=render_seed(5, 0), guides=True))
     stored = np.asarray(Image.open(run / "000000" / "rgb.png").convert("RGB"))
     assert stored.tobytes() == clean.tobytes()
     # With the effects on, the same render comes out visibly changed.

@@ -1,7 +1,7 @@
 """The render template (render/template.py): samples keep their bytes whatever was rendered before
 or however large the template is, scenes that fit compile nothing new, and bigger scenes grow it.
 
-Each test builds its own SceneTemplate (not the process's shared one), renders with real Mitsuba
+Each test builds its own SceneTemplate, renders with real Mitsuba
 and compares with the plain one-off load of the same SceneSpec (render/mitsuba.py's load_spec,
 which is also what scene.xml describes).
 """
@@ -38,11 +38,6 @@ def alone(mitsuba_variant):
     would change the kernels under test (a render job has one template per process)."""
     import gc
 
-    from synthglass.render import mitsuba as render_mitsuba
-
-    for template in render_mitsuba._TEMPLATES.values():
-        template.close()
-    render_mitsuba._TEMPLATES.clear()
     gc.collect()
     yield
     gc.collect()

@@ -2,20 +2,28 @@
 
 `<run>/<index:06d>/` holds rgb.png (uint8 sRGB), instances.png (uint16 pane ids), depth.exr
 (float32 `glass`, `scene` z-depth in metres), centerness.exr (float32 `C`), planes.json,
-camera.json, meta.json and optionally rgb.exr (linear float32 R, G, B). The writer fills an
-existing folder (the render job writes a temporary folder and renames it); every file is
-deterministic: the same arrays and dicts give the same bytes.
+camera.json, meta.json and optionally rgb.exr (linear float32 R, G, B). `write_sample` fills an
+existing folder; `new_sample_folder` is how the render job makes one appear only when complete
+(a temporary folder, synced and renamed). `camera_record` and `meta_record` are the schema of
+camera.json and meta.json. Every file is deterministic: the same arrays and dicts give the same
+bytes.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
+import socket
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
+from synthglass import __version__
 from synthglass.errors import DataError
 from synthglass.formats import exr, jsonio, png
 
@@ -150,6 +158,93 @@ def write_sample(
     jsonio.write_json(folder / PLANES_FILE, {"planes": plane_dicts})
     jsonio.write_json(folder / CAMERA_FILE, _ordered(camera, CAMERA_KEYS))
     jsonio.write_json(folder / META_FILE, _ordered({**meta, "format": FORMAT}, META_KEYS))
+
+
+def camera_record(K: np.ndarray, world_to_camera: np.ndarray, width: int, height: int, fov_x_deg: float) -> dict:
+    """camera.json: K (3, 3) and world_to_camera (4, 4) of the image as stored, its size, fov_x_deg."""
+    return {
+        "K": K.tolist(),
+        "width": width,
+        "height": height,
+        "world_to_camera": world_to_camera.tolist(),
+        "fov_x_deg": float(fov_x_deg),
+    }
+
+
+def meta_record(*, index: int, seed: int, config_sha256: str, scene_family: str, render: dict,
+                lighting, environment, sensor: dict, info: dict) -> dict:
+    """meta.json of rendered sample `index` of the run with seed `seed` and configuration hash
+    `config_sha256`: the scene's family, lighting, environment and builder `info`, the `render`
+    settings that made its pixels, the `sensor` effects drawn ({} for none), and versions."""
+    return {
+        "format": FORMAT,
+        "index": index,
+        "seed": seed,
+        "scene": scene_family,
+        "config_sha256": config_sha256,
+        "render": render,
+        "lighting": lighting,
+        "environment": environment,
+        "sensor": sensor,
+        "info": info,
+        "versions": {"synthglass": __version__, "format": FORMAT},
+    }
+
+
+_TEMPORARY_PREFIX = ".tmp-"
+
+
+@contextmanager
+def new_sample_folder(run_dir: Path | str, index: int) -> Iterator[Path]:
+    """A temporary folder in `run_dir` to write sample `index` into; when the block ends, its
+    files are synced to disk and it is renamed to `<run>/<index:06d>`, so a sample folder exists
+    only when complete. It is removed if the block raises. Its name says which host and process
+    write it (`temporary_folders`)."""
+    run_dir = Path(run_dir)
+    final = sample_folder(run_dir, index)
+    temporary = run_dir / f"{_TEMPORARY_PREFIX}{int(index):06d}-{socket.gethostname()}-{os.getpid()}"
+    if temporary.exists():
+        shutil.rmtree(temporary)
+    temporary.mkdir()
+    try:
+        yield temporary
+        _fsync_tree(temporary)
+        try:
+            os.rename(temporary, final)
+        except OSError:
+            if not final.is_dir():
+                raise
+            # Another job finished the same sample first; its bytes are the same as ours.
+            shutil.rmtree(temporary)
+        _fsync_dir(run_dir)
+    except BaseException:
+        shutil.rmtree(temporary, ignore_errors=True)
+        raise
+
+
+def temporary_folders(run_dir: Path | str) -> Iterator[tuple[Path, str, int | None]]:
+    """(folder, host, pid) of every half-written sample folder of `new_sample_folder` in
+    `run_dir` (pid None when its name does not end in one)."""
+    for path in Path(run_dir).glob(f"{_TEMPORARY_PREFIX}*"):
+        parts = path.name.split("-")
+        pid_text = parts[-1]
+        yield path, "-".join(parts[2:-1]), int(pid_text) if pid_text.isdigit() else None
+
+
+def _fsync_tree(folder: Path) -> None:
+    for path in folder.rglob("*"):
+        if path.is_file():
+            with open(path, "rb") as handle:
+                os.fsync(handle.fileno())
+    _fsync_dir(folder)
+
+
+def _fsync_dir(folder: Path) -> None:
+    descriptor = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
 
 
 # ----------------------------------------------------------------------------- reading

@@ -1,7 +1,7 @@
 """Render a Scene with Mitsuba 3: the project's only path tracer.
 
 `render_scene` writes the scene's `SceneSpec` (see scene_spec.py: meshes, BSDFs, emitters) into
-this process's `SceneTemplate` (template.py: one live Mitsuba scene refilled per sample, so that
+the caller's `SceneTemplate` (template.py: one live Mitsuba scene refilled per sample, so that
 Dr.Jit compiles its kernels once per family rather than once per sample) and renders it with
 `volpath` and a `box` reconstruction filter (the default Gaussian filter splats samples into
 neighbouring pixels in a thread-dependent order, so LLVM renders would differ from run to run).
@@ -38,7 +38,7 @@ _DOMINANT = 0.5
 
 def load_spec(spec: SceneSpec) -> mi.Scene:
     """A one-off live Mitsuba scene of `spec`, one shape per MeshSpec (ids kept): for first-hit
-    queries. Renders go through the process's SceneTemplate instead."""
+    queries. Renders go through a SceneTemplate instead."""
     bitmap = bitmap_loader(spec.images)
     bsdfs = {key: mi.load_dict(plugin_value(description, bitmap)) for key, description in spec.bsdfs.items()}
     description: dict = {
@@ -60,37 +60,25 @@ def _free() -> None:
     gc.collect()
 
 
-# One template per film size, spp and path depth in this process (a render job uses one).
-_TEMPLATES: dict[tuple, SceneTemplate] = {}
-
-
-def template_for(width: int, height: int, spp: int, max_depth: int) -> SceneTemplate:
-    """This process's SceneTemplate for renders of these settings (created on first use)."""
-    key = (int(width), int(height), int(spp), int(max_depth))
-    if key not in _TEMPLATES:
-        for other in _TEMPLATES.values():
-            other.close()  # one live template at a time: its kernels are the only ones kept
-        _TEMPLATES.clear()
-        _TEMPLATES[key] = SceneTemplate()
-    return _TEMPLATES[key]
-
-
-def reserve_scenes(scenes, width: int, height: int, spp: int, max_depth: int) -> None:
-    """Size this process's template for `scenes` before rendering (see SceneTemplate.reserve):
-    a render job passes scenes of its family, so that its samples compile nothing new."""
+def reserve_scenes(template: SceneTemplate, scenes, width: int, height: int, spp: int, max_depth: int) -> None:
+    """Size `template` for `scenes` before rendering (see SceneTemplate.reserve): a render job
+    passes scenes of its family, so that its samples compile nothing new."""
     if mi.variant().startswith("scalar"):
         return
-    specs = (scene_spec(scene, width, height, spp, max_depth, 0) for scene in scenes)
-    template_for(width, height, spp, max_depth).reserve(specs)
+    template.reserve(scene_spec(scene, width, height, spp, max_depth, 0) for scene in scenes)
 
 
 def render_scene(
     scene: Scene, width: int, height: int, spp: int, max_depth: int, seed: int, guides: bool = False,
+    template: SceneTemplate | None = None,
 ) -> dict:
     """Path-trace `scene` at width x height with spp samples per pixel and paths of max_depth.
 
     seed: the sample's render seed (the sampler's seed, reduced modulo 2**32): equal arguments give
     equal pixels on the same machine, variant and thread count.
+    template: the SceneTemplate to render through in vectorised variants, kept by the caller from
+    sample to sample so that its kernels are compiled once (a render worker holds one); None: a
+    template for this call alone. The pixels are the same either way.
 
     Returns a dict:
       rgb_linear: (H, W, 3) float32 linear radiance times 2**scene.exposure_ev (non-finite -> 0)
@@ -109,7 +97,9 @@ def render_scene(
         mi_scene, render_seed = load_spec(spec), 0
     else:
         # The template's sampler is shared; this sample's seed goes to the render (as data).
-        template = template_for(width, height, spp, max_depth)
+        own_template = template is None
+        if own_template:
+            template = SceneTemplate()
         mi_scene = template.load(spec)
         render_seed = int(spec.sensor["sampler"]["seed"])
     loaded = time.perf_counter()
@@ -135,6 +125,8 @@ def render_scene(
     del mi_scene
     if one_off:
         _free()  # (the template collects before its next render anyway)
+    elif own_template:
+        template.close()
     start = time.perf_counter()
     linear = tonemap.apply_exposure(radiance, scene.exposure_ev)
     result["rgb_linear"] = linear

@@ -1,34 +1,22 @@
-"""Per-sample random generators and small geometric helpers shared by the builders.
+"""A scene's child random streams and small geometric helpers shared by the builders.
 
 World frame: y up, metres. Every sampler takes one `np.random.Generator` explicitly.
 """
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.errors import UserError
 from synthglass.scene.types import Box
+# A sample's scene generator, `SeedSequence([run_seed, index])`: the builders' one input of
+# randomness (seeds.py names every per-sample stream).
+from synthglass.seeds import scene_rng as sample_rng  # noqa: F401
 
 UP = np.array([0.0, 1.0, 0.0])
 # Gap left between solids that would otherwise touch with coplanar faces (flicker in path tracing).
 CLEARANCE = 1e-3
-
-
-def sample_rng(run_seed: int, index: int) -> np.random.Generator:
-    """The generator of sample `index` of a run: `SeedSequence([run_seed, index])`.
-
-    Any sample can be rebuilt alone and shards never overlap. Raises UserError for a run seed that
-    is not a non-negative integer (it comes from the command line), ValueError for a bad index.
-    """
-    if isinstance(run_seed, bool) or not isinstance(run_seed, numbers.Integral) or run_seed < 0:
-        raise UserError(f"seed = {run_seed!r}: expected a non-negative integer")
-    if isinstance(index, bool) or not isinstance(index, numbers.Integral) or index < 0:
-        raise ValueError(f"sample index must be a non-negative integer, got {index!r}")
-    return np.random.default_rng(np.random.SeedSequence([int(run_seed), int(index)]))
 
 
 # One child stream per kind of randomisation, so that switching a knob off (which changes how

@@ -1,0 +1,258 @@
+"""One render worker: what a process holds to render samples of a family, and one sample's stages.
+
+A `RenderWorker` is made once per process that renders (the job's own process, each worker-pool
+process, each Ray actor): it loads the family, selects the Mitsuba variant and keeps the render
+template (render/template.py) from sample to sample. `render_sample` runs the stages of one sample
+in order: build (the scene from its seed) -> render (path tracing, denoising) -> labels (exact
+geometry) -> sensor (camera effects on the RGB) -> write (the native sample folder). Everything
+random about a sample comes from its named streams in seeds.py.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import socket
+import time
+import traceback
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from synthglass import seeds
+from synthglass.errors import UserError
+
+# Before its first sample a worker sizes its Mitsuba template (render/template.py) for this many
+# scenes of its family, drawn from a fixed seed: every process of every run of the family then
+# builds the same template, compiles its kernels once (or finds them in Dr.Jit's disk cache), and
+# rarely has to grow it. Scene building is cheap next to one kernel compilation.
+TEMPLATE_WARMUP_SCENES = 32
+TEMPLATE_WARMUP_SEED = 0
+
+
+@dataclass
+class RenderSettings:
+    """What decides the pixels of a sample besides the scene (all part of the run's identity).
+
+    The one place of the render settings' defaults (the fields) and allowed ranges
+    (`range_errors`), for every front end that makes render settings."""
+
+    width: int = 630
+    height: int = 504
+    spp: int = 16  # with denoising: BENCHMARKS.md, "Denoising"
+    max_depth: int = 12
+    save_scene: bool = False
+    denoise: bool = True  # Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched)
+
+    def range_errors(self, name: Callable[[str], str] = str) -> list[str]:
+        """One line per setting out of its range, each setting called `name(field)` (a YAML key
+        by default; the command line's flags in `validate`)."""
+        errors = []
+        if self.width < 16 or self.height < 16:
+            errors.append(f"{name('width')} and {name('height')} must be at least 16, "
+                          f"got {self.width}x{self.height}")
+        if self.spp < 1:
+            errors.append(f"{name('spp')} must be at least 1, got {self.spp}")
+        if self.max_depth < 2:
+            errors.append(f"{name('max_depth')} must be at least 2 (light must pass glass), got {self.max_depth}")
+        return errors
+
+    def validate(self) -> None:
+        """UserError naming the command-line flag of the first setting out of range, or the
+        missing denoiser."""
+        errors = self.range_errors(lambda field: "--" + field.replace("_", "-"))
+        if errors:
+            raise UserError(errors[0])
+        if self.denoise:
+            from synthglass.render.denoise import require_denoiser
+
+            require_denoiser()
+
+    @property
+    def film(self) -> tuple[int, int, int, int]:
+        """(width, height, spp, max_depth): what a render template is built for."""
+        return (self.width, self.height, self.spp, self.max_depth)
+
+
+class RenderWorker:
+    """A process's means to render samples of one family: the family config, the Mitsuba variant
+    it selected, and its render template, sized for the family before the first sample (for at
+    most `warmup_scenes` scenes: a short run sizes it for as many as it renders)."""
+
+    def __init__(self, scene_file: str, variant: str | None, threads: int | None,
+                 warmup_scenes: int = TEMPLATE_WARMUP_SCENES):
+        from synthglass import family_config
+        from synthglass.render.variant import select_variant
+
+        self.family = family_config.load_family(Path(scene_file))
+        self.warmup_scenes = int(warmup_scenes)
+        self.variant = select_variant(variant, threads=threads)
+        from synthglass.render.template import SceneTemplate  # (imports mitsuba: after the variant)
+
+        self.template = SceneTemplate()
+        self.sized_for: tuple | None = None  # the film the template was sized for
+
+    def close(self) -> None:
+        """Free the template's Mitsuba scene and kernels (a next job in this process builds anew)."""
+        self.template.close()
+
+    def render_sample(self, out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
+        """Render, label and write sample `index` of the run with seed `seed` into `out`; returns
+        its manifest record."""
+        from synthglass.labels import compute_labels
+
+        clock = _Stopwatch()
+        if self.sized_for != settings.film:
+            with clock("template_s"):
+                self._size_template(settings)
+        with clock("build_s"):
+            scene, sensor = self._build(seed, index)
+        rgb, linear = self._render(scene, seed, index, settings, clock)
+        with clock("labels_s"):
+            labels = compute_labels(scene, settings.width, settings.height)
+        rgb, sensor_record = _apply_sensor(rgb, linear, sensor, seed, index, float(labels.K[0, 0]), clock)
+        with clock("write_s"):
+            _write(Path(out), index, seed, config_sha256, settings, scene, labels, rgb, sensor_record)
+        return {
+            "index": index,
+            "variant": self.variant,
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "panes_visible": int(sum(1 for p in labels.planes if p["pixels"] > 0)),
+            "timings": {k: round(float(v), 4) for k, v in clock.timings.items()},
+        }
+
+    def render_safely(self, out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
+        """render_sample, with an exception turned into a failure record (so a worker survives it)."""
+        try:
+            return self.render_sample(out, index, seed, settings, config_sha256)
+        except Exception as error:  # noqa: BLE001 - recorded and retried by the job
+            if _is_disk_full(error):
+                # No point in trying the next sample; render_sample already removed its partial folder.
+                return {"index": index, "fatal": f"no space left on the device writing {out}"}
+            return _failure_record(index, error)
+
+    # The stages -------------------------------------------------------------------------------
+
+    def _size_template(self, settings: RenderSettings) -> None:
+        from synthglass.render.mitsuba import reserve_scenes
+        from synthglass.scene import build_scene
+
+        # Builders always return a scene (they fall back rather than fail): an error here is a bug
+        # and fails the sample like any other.
+        scenes = [build_scene(self.family, seeds.scene_rng(TEMPLATE_WARMUP_SEED, i))
+                  for i in range(self.warmup_scenes)]
+        reserve_scenes(self.template, scenes, *settings.film)
+        self.sized_for = settings.film
+
+    def _build(self, seed: int, index: int):
+        """(the Scene of sample `index`, the sensor section that applies to it: its mix member's
+        in a mix family)."""
+        from synthglass.scene import build_scene
+        from synthglass.sensor import sensor_config_for
+
+        scene = build_scene(self.family, seeds.scene_rng(seed, index))
+        return scene, sensor_config_for(self.family, scene)
+
+    def _render(self, scene, seed: int, index: int, settings: RenderSettings, clock: "_Stopwatch"):
+        """(rgb (H, W, 3) uint8 sRGB, linear (H, W, 3) float32 HDR): the path tracer's image, or
+        with `settings.denoise` the denoised one (the camera sees the final radiance)."""
+        from synthglass.render.mitsuba import render_scene
+
+        rendered = render_scene(scene, *settings.film, seed=seeds.render_seed(seed, index),
+                                guides=settings.denoise, template=self.template)
+        clock.timings.update(rendered.get("timings", {}))
+        if not settings.denoise:
+            return rendered["rgb"], rendered["rgb_linear"]
+        from synthglass.render.denoise import denoise_hdr
+        from synthglass.render.tonemap import tonemap_srgb8
+
+        with clock("denoise_s"):
+            linear = denoise_hdr(rendered["rgb_linear"], rendered["albedo"], rendered["normal"])
+            rgb = tonemap_srgb8(linear, 0.0)
+        return rgb, linear
+
+
+def _apply_sensor(rgb, linear, sensor, seed: int, index: int, focal_px: float, clock: "_Stopwatch"):
+    """(rgb as the camera records it, the record of the effects drawn): effects act on the RGB
+    only, from the sample's sensor stream; labels are done by now."""
+    from synthglass.sensor import apply_sensor, sensor_active
+
+    if not sensor_active(sensor):
+        return rgb, {}
+    with clock("sensor_s"):
+        sensor_rgb, record = apply_sensor(linear, sensor, seeds.sensor_rng(seed, index), focal_px)
+    # With every effect skipped by its probability the record is empty: keep the clean bytes.
+    return (sensor_rgb if record else rgb), record
+
+
+def _write(out: Path, index: int, seed: int, config_sha256: str, settings: RenderSettings, scene, labels,
+           rgb: np.ndarray, sensor_record: dict) -> None:
+    """The sample folder `<out>/<index:06d>`, appearing only when complete."""
+    from synthglass.formats import native
+    from synthglass.render.scene_spec import INTEGRATOR
+
+    render_seed = seeds.render_seed(seed, index)
+    camera = native.camera_record(labels.K, labels.world_to_camera, settings.width, settings.height,
+                                  scene.camera.fov_x_deg)
+    render = {
+        "integrator": INTEGRATOR,
+        "spp": settings.spp,
+        "max_depth": settings.max_depth,
+        "width": settings.width,
+        "height": settings.height,
+        "sample_seed": render_seed,
+        "exposure_ev": float(scene.exposure_ev),
+        "denoise": settings.denoise,
+    }
+    meta = native.meta_record(index=index, seed=seed, config_sha256=config_sha256, scene_family=scene.family,
+                              render=render, lighting=scene.lighting, environment=scene.environment,
+                              sensor=sensor_record, info=scene.info)
+    with native.new_sample_folder(out, index) as folder:
+        native.write_sample(
+            folder,
+            rgb=rgb,
+            instances=labels.instances,
+            glass_depth=labels.glass_depth,
+            scene_depth=labels.scene_depth,
+            centerness=labels.centerness,
+            planes=labels.planes,
+            camera=camera,
+            meta=meta,
+        )
+        if settings.save_scene:
+            from synthglass.render.scene_xml import write_scene_xml
+
+            write_scene_xml(scene, folder, *settings.film, render_seed)
+
+
+class _Stopwatch:
+    """Wall seconds per stage: `with clock("build_s"): ...` records into `clock.timings`."""
+
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = {}
+
+    @contextmanager
+    def __call__(self, name: str):
+        start = time.perf_counter()
+        yield
+        self.timings[name] = time.perf_counter() - start
+
+
+def _is_disk_full(error: BaseException) -> bool:
+    """ENOSPC/EDQUOT, also when a library (OpenEXR) reports it as a RuntimeError message."""
+    if isinstance(error, OSError) and error.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    return "No space left on device" in str(error) or "Disk quota exceeded" in str(error)
+
+
+def _failure_record(index: int, error: BaseException) -> dict:
+    return {
+        "index": index,
+        "error": f"{error.__class__.__name__}: {error}",
+        "traceback": traceback.format_exc(limit=8),
+        "host": socket.gethostname(),
+    }
