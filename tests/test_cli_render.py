@@ -139,6 +139,21 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, expected):
     assert not out.exists()
 
 
+def test_render_settings_name_each_setting_out_of_range_by_its_key_or_flag():
+    from synthglass.errors import UserError
+    from synthglass.render_worker import RenderSettings
+
+    assert RenderSettings().range_errors() == []
+    bad = RenderSettings(width=8, spp=0, max_depth=1, denoise=False)
+    assert bad.range_errors() == [
+        "width and height must be at least 16, got 8x504",
+        "spp must be at least 1, got 0",
+        "max_depth must be at least 2 (light must pass glass), got 1",
+    ]
+    with pytest.raises(UserError, match="^--max-depth must be at least 2"):
+        RenderSettings(max_depth=1, denoise=False).validate()
+
+
 def test_bad_scene_files(tmp_path, capsys):
     cases = {
         "malformed.yaml": "family: [unclosed\n",

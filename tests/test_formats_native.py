@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import socket
 import struct
 from pathlib import Path
 
@@ -180,3 +182,19 @@ def test_list_samples_and_manifests(tmp_path):
     (tmp_path / "manifest-1of2.jsonl").write_text('{"index": 2}\nnot json\n{"index": 3}\n')
     with pytest.raises(DataError, match=r"manifest-1of2\.jsonl: line 2 is not valid JSON"):
         native.read_manifests(tmp_path)
+
+
+def test_a_new_sample_folder_appears_only_when_complete(tmp_path):
+    final = native.sample_folder(tmp_path, 3)
+    with native.new_sample_folder(tmp_path, 3) as folder:
+        (folder / "meta.json").write_text("{}")
+        assert not final.exists()
+        assert [(host, pid) for _, host, pid in native.temporary_folders(tmp_path)] == [
+            (socket.gethostname(), os.getpid())]
+    assert (final / "meta.json").read_text() == "{}"
+    assert list(native.temporary_folders(tmp_path)) == []
+    with pytest.raises(RuntimeError, match="half-written"):
+        with native.new_sample_folder(tmp_path, 4) as folder:
+            (folder / "meta.json").write_text("{}")
+            raise RuntimeError("half-written")
+    assert not native.sample_folder(tmp_path, 4).exists() and list(native.temporary_folders(tmp_path)) == []

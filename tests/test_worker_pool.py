@@ -34,6 +34,17 @@ def lost(task: tuple, reason: str) -> tuple[int, str]:
     return task[0], reason
 
 
+class Tally:
+    """A worker's own object: made once per worker process, kept from task to task."""
+
+    def __init__(self, start: int):
+        self.count = start
+
+    def add(self, value: int) -> tuple[int, int, int]:
+        self.count += 1
+        return value, self.count, os.getpid()
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_every_task_runs_once_across_several_worker_lifetimes(workers):
     with WorkerPool(workers, whoami, lost, tasks_per_worker=3) as pool:
@@ -46,6 +57,17 @@ def test_every_task_runs_once_across_several_worker_lifetimes(workers):
         assert len(by_pid) >= 4 and pool.started == len(by_pid)
         # The pool goes on after a batch: a second batch (the job's retry pass) runs too.
         assert sorted(value for value, _ in pool.run([(20,), (21,)])) == [20, 21]
+
+
+def test_each_worker_makes_its_object_once_and_keeps_it_across_its_tasks():
+    with WorkerPool(1, Tally.add, lost, make_worker=Tally, worker_args=(10,), tasks_per_worker=3) as pool:
+        results = list(pool.run([(i,) for i in range(5)]))
+    assert sorted(value for value, _, _ in results) == list(range(5))
+    by_pid: dict[int, list[int]] = {}
+    for _, count, pid in results:
+        by_pid.setdefault(pid, []).append(count)
+    # A new worker process (after the quota of 3) starts from a new object.
+    assert sorted(sorted(counts) for counts in by_pid.values()) == [[11, 12], [11, 12, 13]]
 
 
 def test_a_worker_that_dies_costs_its_task_one_failure_record():
