@@ -17,8 +17,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import types
 import typing
+
+from synthglass.typed_config import is_section, strip_optional, to_plain
 
 __all__ = ["config_digest", "differences", "may_change_on_resume", "result_identity", "resumable_keys"]
 
@@ -47,14 +48,6 @@ def differences(old, new, prefix: str = "") -> list[tuple[str, object, object]]:
 # ----------------------------------------------------------------------------- field marks
 
 
-def _strip_optional(hint):
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        options = [o for o in typing.get_args(hint) if o is not type(None)]
-        if len(options) == 1:
-            return options[0]
-    return hint
-
-
 def _list_item(hint):
     """The item type of a `list[X]` annotation, else None."""
     if typing.get_origin(hint) is list and typing.get_args(hint):
@@ -62,13 +55,7 @@ def _list_item(hint):
     return None
 
 
-def _is_section(hint) -> bool:
-    return dataclasses.is_dataclass(hint) and not hasattr(hint, "from_config")
-
-
 def _default_plain(field: dataclasses.Field):
-    from synthglass.typed_config import to_plain
-
     if field.default_factory is not dataclasses.MISSING:
         return to_plain(field.default_factory())
     return to_plain(field.default)
@@ -85,11 +72,11 @@ def result_identity(cls, plain: dict) -> dict:
         value = plain[f.name]
         if f.metadata.get("added_later") and value == _default_plain(f):
             continue
-        hint = _strip_optional(hints[f.name])
+        hint = strip_optional(hints[f.name])
         item = _list_item(hint)
-        if _is_section(hint) and isinstance(value, dict):
+        if is_section(hint) and isinstance(value, dict):
             value = result_identity(hint, value)
-        elif item is not None and _is_section(item) and isinstance(value, list):
+        elif item is not None and is_section(item) and isinstance(value, list):
             value = [result_identity(item, v) if isinstance(v, dict) else v for v in value]
         kept[f.name] = value
     return kept
@@ -100,9 +87,9 @@ def _field_at(cls, key: str) -> dataclasses.Field | None:
     when the key is no field (a list's length, a key of a free-form mapping)."""
     hint, field = cls, None
     for part in key.split("."):
-        hint = _strip_optional(hint)
+        hint = strip_optional(hint)
         item = _list_item(hint)
-        if _is_section(hint):
+        if is_section(hint):
             fields = {f.name: f for f in dataclasses.fields(hint)}
             if part not in fields:
                 return None
@@ -126,12 +113,12 @@ def resumable_keys(cls, prefix: str = "") -> list[str]:
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
         key = f"{prefix}{f.name}"
-        hint = _strip_optional(hints[f.name])
+        hint = strip_optional(hints[f.name])
         item = _list_item(hint)
         if f.metadata.get("resumable"):
             keys.append(key)
-        elif _is_section(hint):
+        elif is_section(hint):
             keys += resumable_keys(hint, key + ".")
-        elif item is not None and _is_section(item):
+        elif item is not None and is_section(item):
             keys += resumable_keys(item, key + ".*.")
     return keys

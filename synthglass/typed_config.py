@@ -42,9 +42,10 @@ import yaml
 from synthglass.errors import UserError
 
 __all__ = [
-    "ConfigError", "apply_overrides", "check_bounds", "documented_yaml", "field_doc", "field_docs",
-    "load_yaml", "number", "parse_dataclass", "parse_override", "parse_value", "section", "setting",
-    "show", "to_plain",
+    "ConfigError", "apply_override", "apply_overrides", "check_bounds", "documented_yaml",
+    "dotted_overrides", "field_doc", "field_docs", "is_section", "load_yaml", "number",
+    "parse_dataclass", "parse_override", "parse_value", "section", "setting", "show",
+    "strip_optional", "to_plain",
 ]
 
 _NUMERIC_TEXT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
@@ -94,7 +95,8 @@ def _is_value_type(hint) -> bool:
     return isinstance(hint, type) and hasattr(hint, "from_config")
 
 
-def _is_section(hint) -> bool:
+def is_section(hint) -> bool:
+    """Whether an annotation is a nested config dataclass (not a value type such as Range)."""
     return dataclasses.is_dataclass(hint) and not _is_value_type(hint)
 
 
@@ -108,7 +110,7 @@ def field_docs(cls, prefix: str = "", skip=lambda name: False) -> dict[str, str]
             continue
         key = f"{prefix}.{f.name}" if prefix else f.name
         docs[key] = field_doc(f)
-        if _is_section(hints[f.name]):
+        if is_section(hints[f.name]):
             docs.update(field_docs(hints[f.name], key))
     return docs
 
@@ -300,7 +302,7 @@ def _documented_lines(cls, data: dict, indent: str) -> list[str]:
     lines = []
     for name, value in data.items():
         hint = hints[name]
-        if _is_section(hint) and isinstance(value, dict):
+        if is_section(hint) and isinstance(value, dict):
             lines += ([""] if not indent else []) + _comment(field_doc(fields[name]), indent)
             lines += [f"{indent}{name}:"] + _documented_lines(hint, value, indent + "  ")
         else:
@@ -337,9 +339,9 @@ def apply_override(data: dict, cls, path: list[str], value, origin: str) -> None
     node: Any = data
     for depth, part in enumerate(path):
         key = ".".join(path[: depth + 1])
-        hint = _strip_optional(hint)
+        hint = strip_optional(hint)
         last = depth == len(path) - 1
-        if _is_section(hint):
+        if is_section(hint):
             fields = {f.name: f for f in dataclasses.fields(hint) if f.init}
             if part not in fields:
                 raise UserError(f"{origin}: unknown key {key}; known keys here: {sorted(fields)}")
@@ -374,20 +376,21 @@ def apply_override(data: dict, cls, path: list[str], value, origin: str) -> None
 def dotted_overrides(cls, changes: dict, prefix: tuple[str, ...] = ()) -> list[tuple[list[str], object]]:
     """A nested mapping of changes as (key path, value) overrides of `cls`: a mapping below a
     section is walked key by key, any other value (a range, a choice map) replaces the field."""
-    hint = _strip_optional(cls)
-    hints = typing.get_type_hints(hint) if _is_section(hint) else {}
+    hint = strip_optional(cls)
+    hints = typing.get_type_hints(hint) if is_section(hint) else {}
     overrides = []
     for name, value in changes.items():
         path = prefix + (str(name),)
-        child = _strip_optional(hints.get(name))
-        if isinstance(value, dict) and _is_section(child):
+        child = strip_optional(hints.get(name))
+        if isinstance(value, dict) and is_section(child):
             overrides += dotted_overrides(child, value, path)
         else:
             overrides.append((list(path), value))
     return overrides
 
 
-def _strip_optional(hint):
+def strip_optional(hint):
+    """`X` of an `X | None` annotation; any other annotation as it is."""
     if typing.get_origin(hint) in (typing.Union, types.UnionType):
         options = [o for o in typing.get_args(hint) if o is not type(None)]
         if len(options) == 1:

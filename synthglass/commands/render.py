@@ -10,6 +10,9 @@ HELP = "render N labelled samples of a scene family (resumes an interrupted run)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from synthglass.render_worker import RenderSettings
+
+    defaults = RenderSettings()  # the one place of the render defaults
     parser.add_argument("--n", type=int, required=True, help="number of samples in the run (indices 0..N-1)")
     parser.add_argument("--scene", default=None,
                         help="scene family: a YAML file or a packaged name, see synthglass families "
@@ -19,11 +22,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "e.g. --set lighting.mode=night --set 'room.width_m=[5, 8]'")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default: renders/<family>)")
     parser.add_argument("--seed", type=int, default=0, help="run seed; sample i uses (seed, i) (default 0)")
-    parser.add_argument("--width", type=int, default=630, help="image width in pixels (default 630)")
-    parser.add_argument("--height", type=int, default=504, help="image height in pixels (default 504)")
-    parser.add_argument("--spp", type=int, default=16,
-                        help="samples per pixel (default 16, denoised: chosen in BENCHMARKS.md)")
-    parser.add_argument("--max-depth", type=int, default=12, help="longest light path (default 12)")
+    parser.add_argument("--width", type=int, default=defaults.width,
+                        help=f"image width in pixels (default {defaults.width})")
+    parser.add_argument("--height", type=int, default=defaults.height,
+                        help=f"image height in pixels (default {defaults.height})")
+    parser.add_argument("--spp", type=int, default=defaults.spp,
+                        help=f"samples per pixel (default {defaults.spp}, denoised: chosen in BENCHMARKS.md)")
+    parser.add_argument("--max-depth", type=int, default=defaults.max_depth,
+                        help=f"longest light path (default {defaults.max_depth})")
     parser.add_argument("--variant", default=None,
                         help="Mitsuba variant: auto (default), llvm_ad_rgb, scalar_rgb or cuda_ad_rgb")
     parser.add_argument("--workers", type=int, default=1, help="render processes on this machine (default 1)")

@@ -19,6 +19,7 @@ from typing import Any, Literal
 
 from synthglass import identity, resources, typed_config
 from synthglass.errors import UserError
+from synthglass.render_worker import RenderSettings
 from synthglass.typed_config import section, setting
 
 SOURCES = ("real_only", "synthetic_only", "pretrain_finetune", "mixed")
@@ -34,7 +35,8 @@ PROXY_LABEL = "proxy target domain, not real data"
 
 @dataclass
 class RenderSection:
-    """How a render set is made (`synthglass.generate.RenderSettings` plus job options)."""
+    """How a render set is made (`synthglass.render_worker.RenderSettings` plus job options; the
+    study renders with more samples per pixel than `synthglass render` by default)."""
 
     width: int = setting(630, "Image width in pixels (the paper trains at 630).")
     height: int = setting(504, "Image height in pixels (the paper trains at 504).")
@@ -46,8 +48,15 @@ class RenderSection:
         "Mitsuba variant (None: automatic, see `synthglass render --variant`).", run_only=True)
 
     def __post_init__(self):
-        if self.width < 16 or self.height < 16 or self.spp < 1 or self.max_depth < 2 or self.workers < 1:
-            raise ValueError("need width, height >= 16, spp >= 1, max_depth >= 2, workers >= 1")
+        errors = self.settings().range_errors()
+        if self.workers < 1:
+            errors.append(f"workers must be at least 1, got {self.workers}")
+        if errors:
+            raise ValueError(errors[0])
+
+    def settings(self) -> RenderSettings:
+        """The render job's settings (their allowed ranges are checked there)."""
+        return RenderSettings(width=self.width, height=self.height, spp=self.spp, max_depth=self.max_depth)
 
     def identity(self) -> dict:
         """The settings that decide the pixels (not how the job was run)."""

@@ -65,13 +65,11 @@ def write_family(folder: Path, stem: str, data: dict) -> Path:
 
 def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSection) -> None:
     """Render samples 0..n-1 of a family into `out` (missing ones only). RenderFailed."""
-    from synthglass.generate import RenderJob, RenderSettings, run_job
+    from synthglass.generate import RenderJob, run_job
 
     if out.is_dir() and set(range(n)) <= set(native.list_samples(out)):
         return
-    settings = RenderSettings(width=render.width, height=render.height, spp=render.spp,
-                              max_depth=render.max_depth)
-    job = RenderJob(scene_file=family_file, out=out, n=n, seed=seed, settings=settings,
+    job = RenderJob(scene_file=family_file, out=out, n=n, seed=seed, settings=render.settings(),
                     variant=render.variant, workers=render.workers, progress=False)
     if run_job(job) != 0:
         raise RenderFailed(f"rendering {n} samples of {family_file} into {out} left failures (see its "
