@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from synthglass import typed_config
 from synthglass.errors import UserError
 from synthglass.typed_config import (
     ConfigError,
@@ -51,7 +52,6 @@ from synthglass.typed_config import (
     show,
     to_plain,
 )
-from synthglass import typed_config
 
 __all__ = [
     "BUILDER_NAMES", "BUILDER_SECTIONS", "Choice", "FamilyConfig", "IntRange", "KNOBS", "MixMember",
