@@ -57,7 +57,7 @@ DENOISE_THRESHOLDS = {
     "denoise: share of pixels changed": (">", 0.2),
     "denoise: neighbour difference after / before": ("<", 1.0),
 }
-LEARNING_THRESHOLDS = {"IoU on the training renders": (">=", 0.7)}
+LEARNING_THRESHOLDS = {"IoU on the training renders": (">=", 0.5)}
 
 
 def render_quantities(variant: str, seed: int) -> dict[str, float]:

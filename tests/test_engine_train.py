@@ -342,13 +342,15 @@ def fit_few_renders(data: Path, out: Path, steps: int = FIT_STEPS) -> float:
 
 def test_the_tiny_model_fits_a_few_renders(rendered, tmp_path):
     """Fails when labels, losses or data break: the model must learn the glass it was shown.
-    The IoU's spread over render seeds and Mitsuba variants (whose RGB differ the way two CPUs'
-    do) is measured by `python benchmarks/test_margins.py learning` (BENCHMARKS.md, Test margins)."""
+    Over 6 render seeds and both Mitsuba variants (whose RGB differ the way two CPUs' do) the IoU
+    measured 0.844-0.954 (`python benchmarks/test_margins.py learning`, BENCHMARKS.md, Test
+    margins): 0.5 lies 3.1 spreads below the lowest, and above the 0.35 that predicting glass
+    everywhere scores on these training images."""
     iou = fit_few_renders(rendered, tmp_path / "fit")
     rows = read_csv(tmp_path / "fit" / "train.csv")
     assert len(rows) == FIT_STEPS
     assert float(rows[-1]["loss_seg"]) < float(rows[0]["loss_seg"])
-    assert iou >= 0.7
+    assert iou >= 0.5
 
 
 @pytest.mark.filterwarnings("ignore:epoch")
