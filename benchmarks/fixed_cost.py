@@ -30,7 +30,7 @@ def main() -> int:
     parser.add_argument("--spp", type=int, default=4)
     parser.add_argument("--max-depth", type=int, default=12)
     args = parser.parse_args()
-    from synthglass.render_worker import RenderWorker
+    from synthglass.job.worker import RenderWorker
     from synthglass.resources import scene_file
 
     worker = RenderWorker(str(scene_file(args.scene)), None, None)

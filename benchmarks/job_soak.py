@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from synthglass.worker_pool import worker_pids
+from synthglass.job.pool import worker_pids
 
 
 def rss_mb(pid: int) -> float | None:

@@ -4,7 +4,7 @@
 
 Builds samples 0..n-1 of a family as a render job does (`sample_rng(seed, index)`), labels them and
 casts one Mitsuba ray through every pixel centre (`pixel_hits`; no RGB is rendered), then compares
-with `synthglass.label_agreement`: pixels whose instance label is not the pane Mitsuba hits first
+with `synthglass.labels.agreement`: pixels whose instance label is not the pane Mitsuba hits first
 (all, and outside the tolerance band of centres within BAND_RADIUS_PX of an edge between two
 surfaces), the band's size, and glass depths that break the rule. Prints one row per family (of a
 mix: per member) and the machine it ran on.
@@ -18,9 +18,10 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from synthglass import label_agreement, resources
+from synthglass import resources
 from synthglass.family_config import load_family
-from synthglass.labels import compute_labels
+from synthglass.labels import agreement as label_agreement
+from synthglass.labels.compute import compute_labels
 from synthglass.render.mitsuba import pixel_hits
 from synthglass.render.variant import select_variant
 from synthglass.scene import build_scene, sample_rng

@@ -17,9 +17,9 @@ import time
 import numpy as np
 
 from synthglass import geometry
-from synthglass.centerness import centerness_map
-from synthglass.labels import compute_labels
-from synthglass.raycast import RectSet, cast_pixel_rays
+from synthglass.labels.centerness import centerness_map
+from synthglass.labels.compute import compute_labels
+from synthglass.labels.raycast import RectSet, cast_pixel_rays
 from synthglass.scene.types import Box, Camera, Material, Pane, Rect, Scene, Surface
 
 X, Y, Z = np.eye(3)

@@ -93,7 +93,7 @@ def loader_rate(dataset, workers: int, batch: int, epochs: int = 2) -> float:
 
 def train_step_rate(dataset, batch: int, steps: int, device: str) -> float:
     """Samples per second of full training steps on batches from `dataset`."""
-    from synthglass.losses import monoglass3d_loss
+    from synthglass.engine.losses import monoglass3d_loss
     from synthglass.model import network
 
     model = network.MonoGlass3D(network.full_config(normalize_input=False)).to(device).train()

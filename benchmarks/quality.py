@@ -149,11 +149,11 @@ def main() -> int:
     load_start = os.getloadavg()
 
     from synthglass import family_config
-    from synthglass.labels import compute_labels
+    from synthglass.job.worker import RenderWorker
+    from synthglass.labels.compute import compute_labels
     from synthglass.render.denoise import denoise_hdr
     from synthglass.render.mitsuba import render_scene, reserve_scenes
     from synthglass.render.tonemap import tonemap_srgb8
-    from synthglass.render_worker import RenderWorker
     from synthglass.resources import scene_file
     from synthglass.scene import build_scene
     from synthglass.seeds import render_seed, scene_rng

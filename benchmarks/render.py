@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from synthglass import resources
-from synthglass.render_worker import RenderSettings, RenderWorker
+from synthglass.job.worker import RenderSettings, RenderWorker
 
 
 def main() -> int:

@@ -162,7 +162,7 @@ def soak_child(args) -> dict:
     import drjit as dr
 
     from synthglass import resources
-    from synthglass.render_worker import RenderSettings, RenderWorker
+    from synthglass.job.worker import RenderSettings, RenderWorker
 
     scene_file = resources.scene_file(args.scene)
     worker = RenderWorker(str(scene_file), args.variant, None)

@@ -5,7 +5,7 @@
 
 Builds samples 0..n-1 of a run exactly as `synthglass render` does (`build_scene(config,
 sample_rng(seed, i))`), computes their exact labels with `labels.compute_labels` at a small size
-and counts per image what `synthglass stats` counts (synthglass/stats.py): planes = distinct plane
+and counts per image what `synthglass stats` counts (synthglass/formats/stats.py): planes = distinct plane
 ids among panes with visible pixels, the glass depth range over pixels with glass depth > 0,
 lighting and environment. Prints a per-family table and the histogram of planes per image, next
 to the real dataset's numbers (stats.PAPER_REFERENCE: 1-10 planes, 0.07-17.76 m, 21/50 night).
@@ -30,9 +30,9 @@ from collections import Counter, defaultdict
 import numpy as np
 
 from synthglass import family_config, resources
-from synthglass.labels import compute_labels
+from synthglass.formats.stats import CSV_COLUMNS, PAPER_REFERENCE
+from synthglass.labels.compute import compute_labels
 from synthglass.scene import build_scene, sample_rng
-from synthglass.stats import CSV_COLUMNS, PAPER_REFERENCE
 
 MAX_PLANES_SHOWN = 12
 

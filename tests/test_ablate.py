@@ -15,12 +15,15 @@ import yaml
 from PIL import Image
 
 from synthglass.cli import main
-from synthglass.engine import ablate, ablate_cells, ablate_data, ablate_report
-from synthglass.engine.ablate_config import PROXY_LABEL, load_config
 from synthglass.engine.evaluate import METRIC_NAMES
 from synthglass.errors import UserError
 from synthglass.formats import gs3d
 from synthglass.formats.splits import index_split
+from synthglass.study import cells as study_cells
+from synthglass.study import data as study_data
+from synthglass.study import report as study_report
+from synthglass.study import run as study_run
+from synthglass.study.study_config import PROXY_LABEL, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "synthglass" / "configs" / "domain_gap_smoke.yaml"
@@ -56,15 +59,15 @@ def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):
 
 
 def full_planner(config):
-    sets = ablate_data.SyntheticSets(config, Path("/nonexistent-cache"))
-    return ablate_cells.Planner(config, "test", {"root": config.real.root}, sets.identity)
+    sets = study_data.SyntheticSets(config, Path("/nonexistent-cache"))
+    return study_cells.Planner(config, "test", {"root": config.real.root}, sets.identity)
 
 
 def test_full_matrix_expands_to_the_expected_cells():
     from synthglass.family_config import KNOBS
 
     config = load_config(FULL)
-    cells = ablate_cells.expand_cells(config)
+    cells = study_cells.expand_cells(config)
     seeds, fractions, knobs = 3, 4, len(KNOBS)
     # Sources: real_only, pretrain_finetune and mixed at every fraction, synthetic_only once.
     sources = 3 * fractions + 1
@@ -80,13 +83,13 @@ def test_full_matrix_expands_to_the_expected_cells():
     assert len(set(ids)) == len(ids)
     groups = {planner.group_id(cell) for cell in cells}
     assert len(groups) == len(cells) // seeds
-    jobs = {planner.pretrain_id(job) for job in map(ablate_cells.pretrain_of, cells) if job}
+    jobs = {planner.pretrain_id(job) for job in map(study_cells.pretrain_of, cells) if job}
     assert len(jobs) == seeds * (3 + knobs)  # one pretraining per (size, knob off, seed)
 
 
 def test_cell_ids_are_stable_and_follow_what_changes_results():
     config = load_config(FULL)
-    cell = ablate_cells.CellSpec("pretrain_finetune", seed=0, real_fraction=0.25, synthetic_size=20000)
+    cell = study_cells.CellSpec("pretrain_finetune", seed=0, real_fraction=0.25, synthetic_size=20000)
     first = full_planner(config).cell_id(cell)
     assert first == full_planner(load_config(FULL)).cell_id(cell)
     assert first.startswith("pretrain_finetune-n20000-f0.25-s0-")
@@ -97,14 +100,14 @@ def test_cell_ids_are_stable_and_follow_what_changes_results():
     for change in ("finetune.set=[optim.lr=1.0e-4]", "pretrain.set=[train.epochs=3]",
                    "synthetic.render.spp=16", "synthetic.seed=5"):
         assert full_planner(load_config(FULL, [change])).cell_id(cell) != first, change
-    real_only = ablate_cells.CellSpec("real_only", seed=0, real_fraction=0.25)
+    real_only = study_cells.CellSpec("real_only", seed=0, real_fraction=0.25)
     assert full_planner(load_config(FULL, ["synthetic.seed=5"])).cell_id(real_only) == \
         full_planner(config).cell_id(real_only)
 
 
 def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
     config = load_config(FULL, ["matrix.mix_ratio=0.25"])
-    cell = ablate_cells.CellSpec("mixed", seed=1, real_fraction=0.5, synthetic_size=2000, mix_ratio=0.25)
+    cell = study_cells.CellSpec("mixed", seed=1, real_fraction=0.5, synthetic_size=2000, mix_ratio=0.25)
     train = full_planner(config).cell_config(cell)
     weights = {source["name"]: source["weight"] for source in train["data"]["sources"]}
     assert weights == {"synthetic": 0.25, "real": 0.75}
@@ -114,7 +117,7 @@ def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
 
 def test_renders_for_training_counts_the_split():
     for size, val_fraction in ((1, 0.1), (6, 0.25), (40, 0.1), (7, 0.0)):
-        n = ablate_data.renders_for_training(size, val_fraction)
+        n = study_data.renders_for_training(size, val_fraction)
         splits = [index_split(i, 0.0, val_fraction) for i in range(n)]
         assert splits.count("train") >= size
         assert splits[:-1].count("train") < size or (val_fraction > 0 and "val" not in splits[:-1])
@@ -127,7 +130,7 @@ def test_renders_for_training_counts_the_split():
 BUDGET_GROUPS = ("real_only-0.5", "real_only-1.0", "pretrain_finetune-0.5", "pretrain_finetune-1.0")
 
 
-def fake_rows() -> list[ablate_report.CellRow]:
+def fake_rows() -> list[study_report.CellRow]:
     """Two sources x two fractions x two seeds, a failed seed, and a knob pair, with metrics made
     up so that the best of every column is known: real_only at 100 % for IoU, delta1 and abs_rel."""
     rows = []
@@ -137,15 +140,15 @@ def fake_rows() -> list[ablate_report.CellRow]:
         for seed, shift in ((0, -0.01), (1, 0.01)):
             metrics = {name: 0.5 for name in METRIC_NAMES}
             metrics.update(iou=iou + shift, abs_rel=abs_rel + shift, delta1=delta1 + shift, ber=10 * abs_rel)
-            rows.append(ablate_report.CellRow(f"{source}-{fraction}-{seed}", f"{source}-{fraction}", source,
+            rows.append(study_report.CellRow(f"{source}-{fraction}-{seed}", f"{source}-{fraction}", source,
                                               seed, real_fraction=fraction, status="finished",
                                               metrics=metrics))
-    rows.append(ablate_report.CellRow("mixed-0.5-0", "mixed-0.5", "mixed", 0, real_fraction=0.5,
+    rows.append(study_report.CellRow("mixed-0.5-0", "mixed-0.5", "mixed", 0, real_fraction=0.5,
                                       status="failed", error="UserError: something broke"))
     for knob, iou in ((None, 0.5), ("lighting", 0.4)):
         metrics = {name: 0.5 for name in METRIC_NAMES}
         metrics.update(iou=iou, abs_rel=0.3 if knob else 0.2)
-        rows.append(ablate_report.CellRow(f"so-{knob}", f"so-{knob}", "synthetic_only", 0, synthetic_size=10,
+        rows.append(study_report.CellRow(f"so-{knob}", f"so-{knob}", "synthetic_only", 0, synthetic_size=10,
                                           knob_off=knob, status="finished", metrics=metrics))
     return rows
 
@@ -156,11 +159,11 @@ def table_lines(markdown: str, heading: str) -> list[list[str]]:
 
 
 def test_markdown_mean_spread_and_bold_best():
-    groups = ablate_report.group_rows(fake_rows())
+    groups = study_report.group_rows(fake_rows())
     table = [groups[g] for g in (*BUDGET_GROUPS, "mixed-0.5")]
-    study = ablate_report.Study("Study", "real data", False, sources=table)
+    study = study_report.Study("Study", "real data", False, sources=table)
     metrics = ["iou", "abs_rel", "delta1", "ber"]
-    text = ablate_report.render_markdown(study, metrics, metrics, {})
+    text = study_report.render_markdown(study, metrics, metrics, {})
     lines = table_lines(text, "## Training sources and real-data budget")
     header, rows = lines[0], lines[2:]
     assert len(rows) == 5
@@ -176,24 +179,24 @@ def test_markdown_mean_spread_and_bold_best():
 
 
 def test_knob_contribution_sign_and_pairing():
-    groups = ablate_report.group_rows(fake_rows())
+    groups = study_report.group_rows(fake_rows())
     on, off = groups["so-None"], groups["so-lighting"]
-    assert ablate_report.contribution(on, off, "iou")[0] == pytest.approx(0.1)      # 0.5 - 0.4
-    assert ablate_report.contribution(on, off, "abs_rel")[0] == pytest.approx(0.1)  # the error grew by 0.1
+    assert study_report.contribution(on, off, "iou")[0] == pytest.approx(0.1)      # 0.5 - 0.4
+    assert study_report.contribution(on, off, "abs_rel")[0] == pytest.approx(0.1)  # the error grew by 0.1
     # Seeds pair up: seed 0 gains 0.10, seed 1 gains 0.30, seed 2 has no knob-off run.
     def group(knob, ious):
-        rows = [ablate_report.CellRow(f"{knob}{seed}", str(knob), "synthetic_only", seed, knob_off=knob,
+        rows = [study_report.CellRow(f"{knob}{seed}", str(knob), "synthetic_only", seed, knob_off=knob,
                                       status="finished", metrics={"iou": iou}) for seed, iou in ious.items()]
-        return ablate_report.group_rows(rows)[str(knob)]
+        return study_report.group_rows(rows)[str(knob)]
     on, off = group(None, {0: 0.5, 1: 0.9, 2: 0.7}), group("camera", {0: 0.4, 1: 0.6})
-    mean, spread = ablate_report.contribution(on, off, "iou")
+    mean, spread = study_report.contribution(on, off, "iou")
     assert mean == pytest.approx(0.2) and spread == pytest.approx(float(np.std([0.1, 0.3], ddof=1)))
 
 
 def test_csv_holds_every_cell_and_metric(tmp_path):
     rows = fake_rows()
     path = tmp_path / "results.csv"
-    ablate_report.write_csv(path, rows, list(METRIC_NAMES), PROXY_LABEL)
+    study_report.write_csv(path, rows, list(METRIC_NAMES), PROXY_LABEL)
     with open(path, newline="") as handle:
         read = list(csv.DictReader(handle))
     assert len(read) == len(rows)
@@ -212,17 +215,17 @@ def assert_png(path: Path) -> None:
 
 
 def test_plots_from_made_up_metrics(tmp_path):
-    groups = ablate_report.group_rows(fake_rows())
+    groups = study_report.group_rows(fake_rows())
     sources = [groups[g] for g in BUDGET_GROUPS]
     metrics = ["iou", "delta1", "abs_rel"]
-    assert ablate_report.plot_real_fraction(tmp_path / "f.png", sources, metrics, "fractions")
-    assert ablate_report.plot_synthetic_size(tmp_path / "s.png", [groups["so-None"]], metrics, "sizes")
+    assert study_report.plot_real_fraction(tmp_path / "f.png", sources, metrics, "fractions")
+    assert study_report.plot_synthetic_size(tmp_path / "s.png", [groups["so-None"]], metrics, "sizes")
     pairs = [("synthetic_only", groups["so-lighting"], groups["so-None"])]
-    assert ablate_report.plot_knobs(tmp_path / "k.png", pairs, metrics, "knobs")
+    assert study_report.plot_knobs(tmp_path / "k.png", pairs, metrics, "knobs")
     for name in ("f.png", "s.png", "k.png"):
         assert_png(tmp_path / name)
     nothing = [groups["mixed-0.5"]]
-    assert not ablate_report.plot_real_fraction(tmp_path / "none.png", nothing, metrics, "nothing")
+    assert not study_report.plot_real_fraction(tmp_path / "none.png", nothing, metrics, "nothing")
     assert not (tmp_path / "none.png").exists()
 
 
@@ -243,7 +246,7 @@ def smoke(tmp_path_factory):
     real training split, one seed."""
     out = tmp_path_factory.mktemp("study") / "smoke"
     config = load_config(SMOKE)
-    summary = ablate.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    summary = study_run.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
     return out, config, summary
 
 
@@ -271,7 +274,7 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     header, table = lines[0], lines[2:]
     assert len(table) == len(rows)
     for name in config.report.table_metrics:
-        title = ablate_report.METRIC_TITLES[name] + " "
+        title = study_report.METRIC_TITLES[name] + " "
         column = header.index(next(h for h in header if h.startswith(title)))
         assert any(row[column].startswith("**") for row in table), name
     assert_png(out / "plot_real_fraction.png")
@@ -281,7 +284,7 @@ def test_smoke_cells_share_the_test_split_and_one_pretraining(smoke):
     out, config, _ = smoke
     target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
     test_frames = len(gs3d.list_frames(target, "test"))
-    assert test_frames >= 2 and (target / ablate_data.PROXY_RECORD).is_file()
+    assert test_frames >= 2 and (target / study_data.PROXY_RECORD).is_file()
     jobs = set()
     for folder in (out / "cells").iterdir():
         record = read_json(folder / "metrics.json")
@@ -312,7 +315,7 @@ def test_smoke_real_fraction_subsets_whole_sequences(smoke):
 def test_smoke_proxy_sequences_are_the_exports_runs_of_frames(smoke):
     out, config, _ = smoke
     target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
-    record = read_json(target / ablate_data.PROXY_RECORD)
+    record = read_json(target / study_data.PROXY_RECORD)
     n = config.proxy_target.frames_per_sequence
     layout = {split: [name for name, _ in gs3d.list_frames(target, split)] for split in gs3d.SPLITS}
     assert record["frames"] == layout
@@ -335,7 +338,7 @@ def test_rerun_skips_finished_cells(smoke):
     out, config, first = smoke
     stamps = {p: p.stat().st_mtime_ns for p in (out / "cells").glob("*/metrics.json")}
     LOG.clear()
-    summary = ablate.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    summary = study_run.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
     assert summary.finished == [] and summary.failed == []
     assert sorted(summary.skipped) == sorted(first.finished)
     assert sum("finished earlier, skipped" in line for line in LOG) == len(stamps)
@@ -345,7 +348,7 @@ def test_rerun_skips_finished_cells(smoke):
     best = metrics.parent / "train" / "best.pt"
     best_stamp = best.stat().st_mtime_ns
     metrics.unlink()
-    summary = ablate.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    summary = study_run.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
     assert summary.finished == [metrics.parent.name] and len(summary.skipped) == len(stamps) - 1
     assert metrics.is_file() and best.stat().st_mtime_ns == best_stamp
 
@@ -358,7 +361,7 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
         "matrix.sources=[pretrain_finetune, real_only]", "matrix.real_fractions=[1.0]",
         f"pretrain.set=[model.backbone_weights={missing}]"])
     study_out = tmp_path / "failing"
-    summary = ablate.run_ablation(config, study_out, origin="failing study", device="cpu", log=quiet)
+    summary = study_run.run_ablation(config, study_out, origin="failing study", device="cpu", log=quiet)
     assert len(summary.failed) == 1 and summary.failed[0].startswith("pretrain_finetune-")
     assert len(summary.finished) == 1 and summary.finished[0].startswith("real_only-")
     error = (study_out / "cells" / summary.failed[0] / "error.txt").read_text()
@@ -375,12 +378,13 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
 
 def test_shards_partition_the_cells_and_keep_pretrainings_together(smoke):
     out, config, _ = smoke
-    studies = [ablate.Study(config, out, str(SMOKE), device="cpu", log=quiet, shard=(i, 3)) for i in range(3)]
+    studies = [study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet, shard=(i, 3))
+               for i in range(3)]
     shard_of = {cell: studies[0].shard_of(cell) for cell in studies[0].cells}
     assert all(study.shard_of(cell) == shard_of[cell] for study in studies for cell in study.cells)
     by_job = {}
     for cell, shard in shard_of.items():
-        job = ablate_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell)
         if job is not None:
             by_job.setdefault(job, set()).add(shard)
     assert by_job and all(len(shards) == 1 for shards in by_job.values())

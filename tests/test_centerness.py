@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from synthglass.centerness import centerness, centerness_map, contour
+from synthglass.labels.centerness import centerness, centerness_map, contour
 
 
 def brute_force_centerness(mask: np.ndarray) -> np.ndarray:

@@ -141,7 +141,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, expected):
 
 def test_render_settings_name_each_setting_out_of_range_by_its_key_or_flag():
     from synthglass.errors import UserError
-    from synthglass.render_worker import RenderSettings
+    from synthglass.job.worker import RenderSettings
 
     assert RenderSettings().range_errors() == []
     bad = RenderSettings(width=8, spp=0, max_depth=1, denoise=False)

@@ -107,7 +107,7 @@ def test_denoising_brings_a_noisy_render_closer_to_a_converged_one(mitsuba_varia
 
 def test_guides_at_glass_pixels_describe_the_surface_behind_the_glass(mitsuba_variant):
     """A clear pane is a window to the denoiser: its guides equal those of the room without it."""
-    from synthglass.labels import compute_labels
+    from synthglass.labels.compute import compute_labels
     from synthglass.render.mitsuba import render_scene
     from tests.conftest import make_room_scene
 

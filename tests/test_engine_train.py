@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 import torch
 
-from synthglass import geometry, metrics
+from synthglass import geometry
 from synthglass.cli import main
+from synthglass.engine import metrics
 from synthglass.engine import checkpoint as checkpoints
-from synthglass.engine.train_config import load_config
-from synthglass.engine.logging import read_csv
 from synthglass.engine import distributed
+from synthglass.engine.logging import read_csv
 from synthglass.engine.train import Trainer, TrainingError, train
+from synthglass.engine.train_config import load_config
 from synthglass.errors import UserError
 from synthglass.formats import examples, exr, gs3d, png
 

@@ -7,14 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from synthglass import generate, identity, resources
+from synthglass import identity, resources
 from synthglass.cli import main
 from synthglass.commands.render import overridden_family
-from synthglass.engine import ablate_cells, ablate_data
-from synthglass.engine.ablate_config import load_config as load_study
 from synthglass.engine.train_config import TrainConfig, config_to_dict, load_config
-from synthglass.family_config import family_with_changes, load_family
 from synthglass.errors import UserError
+from synthglass.family_config import family_with_changes, load_family
+from synthglass.job import run as render_job
+from synthglass.study import cells as study_cells, data as study_data
+from synthglass.study.study_config import load_config as load_study
 
 
 @pytest.mark.parametrize("name, sha", [
@@ -25,23 +26,23 @@ from synthglass.errors import UserError
 def test_render_run_hash_is_pinned(name, sha):
     """The config_sha256 that every sample's meta.json of a default render run records."""
     scene_file = resources.scene_file(name)
-    job = generate.RenderJob(scene_file=scene_file, out=Path("unused"), n=1)
-    assert generate.config_hash(generate.run_config(job, load_family(scene_file))) == sha
+    job = render_job.RenderJob(scene_file=scene_file, out=Path("unused"), n=1)
+    assert render_job.config_hash(render_job.run_config(job, load_family(scene_file))) == sha
 
 
 def test_study_cell_ids_are_pinned():
     """Ids of the smoke study's cells, pretraining, render pool and proxy target as a study run
     before the config mechanism was unified named them: finished cells are found again."""
     config = load_study("domain_gap_smoke")
-    sets = ablate_data.SyntheticSets(config, Path("/unused/cache"))
-    proxy = identity.config_digest(ablate_data.proxy_identity(config), 8)
-    planner = ablate_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
-    cells = ablate_cells.expand_cells(config)
+    sets = study_data.SyntheticSets(config, Path("/unused/cache"))
+    proxy = identity.config_digest(study_data.proxy_identity(config), 8)
+    planner = study_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
+    cells = study_cells.expand_cells(config)
     assert proxy == "20530250" and sets.pool_folder(None).name == "default-dfbf541b"
     assert [planner.cell_id(cell) for cell in cells] == [
         "real_only-f0.5-s0-155a593e", "real_only-f1-s0-0bc21d9d",
         "pretrain_finetune-n6-f0.5-s0-713b15be", "pretrain_finetune-n6-f1-s0-d29fe8d9"]
-    assert planner.pretrain_id(ablate_cells.pretrain_of(cells[-1])) == "pretrain-n6-s0-f9bb1b5f"
+    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1])) == "pretrain-n6-s0-f9bb1b5f"
 
 
 def test_digest_spellings():

@@ -4,7 +4,7 @@ For 5 seeds of each family, `instances.png`'s pane ids are compared with Mitsuba
 at every pixel centre (`pixel_hits`, shape `pane_<k>` = pane k, anything else 0), and glass depth
 with the rule (a slab's plane is its camera-facing face's; depth 0 where that plane lies farther
 along the ray from the hit than the slab's thickness). They must agree everywhere outside the
-tolerance band of `synthglass.label_agreement`: pixel centres whose first hit changes within
+tolerance band of `synthglass.labels.agreement`: pixel centres whose first hit changes within
 BAND_RADIUS_PX (1e-3 px) of them, i.e. centres at an edge between two surfaces, where float32
 triangles and float64 rectangles may part. The band's pixel count is printed and bounded.
 
@@ -17,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synthglass import label_agreement, resources
+from synthglass import resources
 from synthglass.family_config import load_family
-from synthglass.labels import compute_labels
+from synthglass.labels import agreement as label_agreement
+from synthglass.labels.compute import compute_labels
 from synthglass.scene import build_scene, sample_rng
 
 FAMILIES = [name for name in resources.names(resources.SCENES) if name != "mix"]

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from synthglass import geometry
-from synthglass.centerness import centerness_map
-from synthglass.labels import compute_labels
+from synthglass.labels.centerness import centerness_map
+from synthglass.labels.compute import compute_labels
 from synthglass.scene.types import Camera, Material, Pane, Rect, Scene, Surface
 
 WIDTH, HEIGHT, FOV_X = 80, 64, 60.0

@@ -10,7 +10,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from synthglass import geometry  # noqa: E402
-from synthglass.losses import (  # noqa: E402
+from synthglass.engine.losses import (  # noqa: E402
     LossConfig,
     instance_mean,
     masked_bce_with_logits,

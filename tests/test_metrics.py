@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from synthglass.metrics import MetricAccumulator, depth_metrics, segmentation_metrics
+from synthglass.engine.metrics import MetricAccumulator, depth_metrics, segmentation_metrics
 
 # 2 x 3 image: glass in the first two pixels of the top row.
 GT = np.array([[1, 1, 0], [0, 0, 0]])

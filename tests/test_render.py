@@ -388,7 +388,7 @@ def test_sensor_frame_is_mitsubas_look_at(mitsuba_variant):
 
 
 def test_labels_agree_with_mitsubas_first_hits(hits):
-    labels_module = pytest.importorskip("synthglass.labels")
+    labels_module = pytest.importorskip("synthglass.labels.compute")
     scene = make_room_scene()
     scene.camera = Camera(CAMERA_ORIGIN, (0.1, 1.15, 1.0), (-0.04, 1.0, 0.0), 62.0)
     tilted = Rect((-1.0, 1.0, 2.8), (0.9, 0.0, 0.45), (0.0, 1.0, 0.1), 0.5, 0.6)

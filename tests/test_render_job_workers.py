@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from synthglass.worker_pool import worker_pids
+from synthglass.job.pool import worker_pids
 
 TINY = ["--scene", "default", "--seed", "3", "--width", "32", "--height", "24", "--spp", "1", "--no-progress"]
 FILES = ["rgb.png", "instances.png", "depth.exr", "centerness.exr", "planes.json", "camera.json", "meta.json"]

@@ -7,10 +7,10 @@ import pytest
 
 from synthglass import resources
 from synthglass.cli import main
-from synthglass.family_config import load_family
-from synthglass.engine import ablate_config
 from synthglass.engine import train_config
 from synthglass.errors import UserError
+from synthglass.family_config import load_family
+from synthglass.study import study_config
 
 
 @pytest.fixture
@@ -33,7 +33,7 @@ def test_packaged_names_resolve_from_any_folder(elsewhere):
 
 def test_a_packaged_study_finds_its_training_config_beside_it(elsewhere):
     (elsewhere / "smoke.yaml").write_text("not: a training config\n")  # must not be picked up
-    config = ablate_config.load_config("domain_gap_smoke")
+    config = study_config.load_config("domain_gap_smoke")
     assert config.base_train == str(resources.folder(resources.CONFIGS) / "smoke.yaml")
 
 
@@ -46,7 +46,7 @@ def test_user_files_win_and_keep_resolving_against_the_working_directory(elsewhe
     (elsewhere / "studies").mkdir()
     study = elsewhere / "studies" / "study.yaml"  # base_train is not beside it: the working directory's
     study.write_text("real: {proxy: true}\nsynthetic: {size: 2}\nbase_train: configs/base.yaml\n")
-    assert ablate_config.load_config(study).base_train == "configs/base.yaml"
+    assert study_config.load_config(study).base_train == "configs/base.yaml"
 
 
 def test_copies_keep_their_references(elsewhere):
@@ -54,7 +54,7 @@ def test_copies_keep_their_references(elsewhere):
     assert main(["configs", "--copy", "configs"]) == 0
     assert len(load_family(elsewhere / "scenes" / "mix.yaml").mix) >= 10
     copied = elsewhere / "configs" / "domain_gap_smoke.yaml"
-    assert ablate_config.load_config(copied).base_train == str(elsewhere / "configs" / "smoke.yaml")
+    assert study_config.load_config(copied).base_train == str(elsewhere / "configs" / "smoke.yaml")
 
 
 def test_listing_names_every_packaged_file(capsys):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from synthglass import geometry
-from synthglass.family_config import Range, load_family
 from synthglass.errors import UserError
+from synthglass.family_config import Range, load_family
 from synthglass.scene import (
     AreaLight,
     Box,
@@ -19,7 +19,7 @@ from synthglass.scene import (
     build_scene,
     sample_rng,
 )
-from synthglass.labels import compute_labels
+from synthglass.labels.compute import compute_labels
 from synthglass.scene.room import split_wall
 
 DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "scenes" / "default.yaml"
@@ -446,7 +446,7 @@ def test_image_fraction_agrees_with_counting_pixel_rays(scenes):
 def test_vectorised_visibility_helpers_agree_with_the_scalar_ones(scenes):
     """BoxArray and the builders' batched rect sets (their fast paths) against sampling's per-box
     tests and the labels' rect sets."""
-    from synthglass.raycast import RectSet, intersect_rays
+    from synthglass.labels.raycast import RectSet, intersect_rays
     from synthglass.scene.sampling import BoxArray, point_in_box, segment_hits_box
     from synthglass.scene.visibility import nearest_hits
 

@@ -14,10 +14,10 @@ import pytest
 import yaml
 from PIL import Image
 
-from synthglass.family_config import FamilyConfig, IntRange, MixMember, Range, SensorConfig, load_family
 from synthglass.errors import UserError
+from synthglass.family_config import FamilyConfig, IntRange, MixMember, Range, SensorConfig, load_family
 from synthglass.render.tonemap import srgb_to_linear, tonemap_srgb8
-from synthglass.sensor import (
+from synthglass.render.sensor import (
     EFFECTS, add_noise, apply_blur, apply_sensor, draw_sensor_parameters, jpeg_round_trip,
     sensor_active, sensor_config_for, vignetting_gain,
 )

@@ -145,7 +145,7 @@ def test_bad_input_is_a_one_line_error(run, tmp_path, capsys):
 
 
 def test_summary_of_hand_made_images_has_the_hand_counted_histograms():
-    from synthglass.stats import ImageStats, summarize
+    from synthglass.formats.stats import ImageStats, summarize
 
     images = [
         ImageStats("a", planes=2, panes=3, glass_pixels=10, depth_min_m=0.07, depth_max_m=17.76,

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from synthglass.data import transforms
 from synthglass.data.schema import IMAGENET_MEAN, IMAGENET_STD, make_sample
-from synthglass.labels import compute_labels
+from synthglass.labels.compute import compute_labels
 from synthglass.scene.types import Camera, Material, Pane, Rect, Scene, Surface
 
 

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synthglass import cli, validation
+from synthglass import cli
+from synthglass.formats import validation
 from synthglass.formats import exr, gs3d, native
 from synthglass.formats.examples import example_sample
 from synthglass.formats.export_gs3d import export_run

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from synthglass.worker_pool import StallRule, WorkerPool, WorkersLost
+from synthglass.job.pool import StallRule, WorkerPool, WorkersLost
 
 
 def whoami(value: int) -> tuple[int, int]:

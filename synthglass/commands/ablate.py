@@ -35,9 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.engine import ablate
-    from synthglass.engine.ablate_config import documented_config, load_config
     from synthglass.errors import UserError
+    from synthglass.study.run import Study
+    from synthglass.study.study_config import documented_config, load_config
 
     if args.threads is not None and args.threads < 1:
         raise UserError(f"--threads must be >= 1, got {args.threads}")
@@ -45,13 +45,13 @@ def run(args: argparse.Namespace) -> int:
     if args.print_config:
         print(documented_config(config), end="")
         return 0
-    from synthglass.generate import Shard
+    from synthglass.job.run import Shard
 
     shard = Shard.parse(args.shard)
     if sum((args.prepare, args.report_only)) > 1:
         raise UserError("--prepare and --report-only exclude each other")
     out = args.out if args.out is not None else Path("runs") / args.config.stem
-    study = ablate.Study(config, out, str(args.config), device=args.device, threads=args.threads,
+    study = Study(config, out, str(args.config), device=args.device, threads=args.threads,
                          shard=(shard.index, shard.count), build=not args.report_only)
     if args.report_only:
         outputs = study.write_outputs()

@@ -10,7 +10,7 @@ HELP = "render N labelled samples of a scene family (resumes an interrupted run)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from synthglass.render_worker import RenderSettings
+    from synthglass.job.worker import RenderSettings
 
     defaults = RenderSettings()  # the one place of the render defaults
     parser.add_argument("--n", type=int, required=True, help="number of samples in the run (indices 0..N-1)")
@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from synthglass import resources
-    from synthglass.generate import RenderJob, RenderSettings, Shard, run_job
+    from synthglass.job.run import RenderJob, RenderSettings, Shard, run_job
 
     scene_file = resources.scene_file(args.scene)
     shard = Shard.parse(args.shard)

@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.stats import write_stats
+    from synthglass.formats.stats import write_stats
 
     progress = None
     if not args.no_progress:

@@ -27,8 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass import validation
     from synthglass.errors import UserError
+    from synthglass.formats import validation
 
     kind = validation.detect_kind(args.path)
     tolerances = validation.NATIVE_TOLERANCES if kind == "native" else validation.GS3D_TOLERANCES

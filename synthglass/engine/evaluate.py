@@ -4,7 +4,7 @@ the validation pass of training, and the `synthglass eval` report.
 Predicted depth is the z-depth of each pixel's own predicted plane (paper eq. 4 with eq. 2's
 sign, z = -d / (n . r), r = K^-1 [u, v, 1]^T with the batch's K), evaluated on ground-truth
 glass pixels with a depth label; segmentation uses sigmoid(seg_logits). Metric definitions are
-those of `synthglass.metrics` (CONVENTIONS "Metrics").
+those of `synthglass.engine.metrics` (CONVENTIONS "Metrics").
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ from pathlib import Path
 
 import torch
 
-from synthglass import metrics
+from synthglass.engine import metrics
 from synthglass.engine import checkpoint as checkpoints
 from synthglass.engine import data as engine_data
 from synthglass.engine import distributed
+from synthglass.engine.losses import LossConfig, monoglass3d_loss
 from synthglass.errors import UserError
 from synthglass.formats import jsonio
-from synthglass.losses import LossConfig, monoglass3d_loss
 from synthglass.model import network, plane_ops
 
 # Flat names of the metrics in logs (segmentation and depth both have an "mae").
@@ -187,7 +187,7 @@ def training_size(payload: dict, path) -> tuple[int, int]:
 def evaluate_checkpoint(ckpt: Path, data_dir: Path, split: str = "test", batch_size: int = 2,
                         workers: int = 0, device: str = "auto", amp: str = "off") -> dict:
     """The eval report of a checkpoint on one split of a render run or GS3D root: every metric of
-    `synthglass.metrics`, overall and per scene family (renders) or sequence (GS3D)."""
+    `synthglass.engine.metrics`, overall and per scene family (renders) or sequence (GS3D)."""
     if split not in ("train", "val", "test", "all"):
         raise UserError(f"--split {split}: allowed train, val, test, all")
     context = distributed.setup(device)

@@ -27,10 +27,10 @@ from synthglass import identity
 from synthglass.engine import checkpoint as checkpoints
 from synthglass.engine import data as engine_data
 from synthglass.engine import distributed, evaluate
-from synthglass.engine.train_config import TrainConfig, config_from_dict, config_to_dict, dump_config
 from synthglass.engine.logging import CsvLog, TensorBoardLog, progress_bar
+from synthglass.engine.losses import monoglass3d_loss
+from synthglass.engine.train_config import TrainConfig, config_from_dict, config_to_dict, dump_config
 from synthglass.errors import UserError
-from synthglass.losses import monoglass3d_loss
 from synthglass.model import network
 from synthglass.model.backbone import init_backbone_weights
 

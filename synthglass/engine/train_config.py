@@ -21,10 +21,10 @@ from typing import Any, Literal
 import yaml
 
 from synthglass import resources, typed_config
+from synthglass.engine.losses import LossConfig
 from synthglass.errors import UserError
-from synthglass.typed_config import section, setting
-from synthglass.losses import LossConfig
 from synthglass.model import network
+from synthglass.typed_config import section, setting
 
 
 @dataclass
@@ -291,7 +291,7 @@ class TrainConfig:
     model: ModelSection = section(ModelSection, "Which network to train.")
     loss: LossConfig = section(
         LossConfig,
-        "Loss weights and terms (`synthglass.losses.LossConfig`; the paper's defaults).")
+        "Loss weights and terms (`synthglass.engine.losses.LossConfig`; the paper's defaults).")
     data: DataSection = section(DataSection, "Datasets, splits, sizes and augmentation.")
     optim: OptimSection = section(OptimSection, "AdamW with two parameter groups.")
     scheduler: SchedulerSection = section(SchedulerSection, "Reduce-on-plateau learning-rate decay.")

@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from synthglass.family_config import FamilyConfig, fixed_camera
-from synthglass.raycast import RectSet
+from synthglass.labels.raycast import RectSet
 from synthglass.scene.exposure import metered_exposure_ev
 from synthglass.scene.exterior import build_exterior
 from synthglass.scene.furniture import place_furniture

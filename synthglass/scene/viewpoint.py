@@ -26,7 +26,7 @@ import numpy as np
 
 from synthglass import geometry
 from synthglass.family_config import CameraConfig, Range
-from synthglass.raycast import RectSet, intersect_rays
+from synthglass.labels.raycast import RectSet, intersect_rays
 from synthglass.scene.draws import weighted_index
 from synthglass.scene.furniture import FurnitureItem
 from synthglass.scene.room import GlassElement

@@ -102,7 +102,7 @@ class RenderWorker:
     def render_sample(self, out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
         """Render, label and write sample `index` of the run with seed `seed` into `out`; returns
         its manifest record."""
-        from synthglass.labels import compute_labels
+        from synthglass.labels.compute import compute_labels
 
         clock = _Stopwatch()
         if self.sized_for != settings.film:
@@ -151,8 +151,8 @@ class RenderWorker:
     def _build(self, seed: int, index: int):
         """(the Scene of sample `index`, the sensor section that applies to it: its mix member's
         in a mix family)."""
+        from synthglass.render.sensor import sensor_config_for
         from synthglass.scene import build_scene
-        from synthglass.sensor import sensor_config_for
 
         scene = build_scene(self.family, seeds.scene_rng(seed, index))
         return scene, sensor_config_for(self.family, scene)
@@ -179,7 +179,7 @@ class RenderWorker:
 def _apply_sensor(rgb, linear, sensor, seed: int, index: int, focal_px: float, clock: "_Stopwatch"):
     """(rgb as the camera records it, the record of the effects drawn): effects act on the RGB
     only, from the sample's sensor stream; labels are done by now."""
-    from synthglass.sensor import apply_sensor, sensor_active
+    from synthglass.render.sensor import apply_sensor, sensor_active
 
     if not sensor_active(sensor):
         return rgb, {}

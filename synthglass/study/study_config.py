@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 from synthglass import identity, resources, typed_config
 from synthglass.errors import UserError
-from synthglass.render_worker import RenderSettings
+from synthglass.job.worker import RenderSettings
 from synthglass.typed_config import section, setting
 
 SOURCES = ("real_only", "synthetic_only", "pretrain_finetune", "mixed")
@@ -35,7 +35,7 @@ PROXY_LABEL = "proxy target domain, not real data"
 
 @dataclass
 class RenderSection:
-    """How a render set is made (`synthglass.render_worker.RenderSettings` plus job options; the
+    """How a render set is made (`synthglass.job.worker.RenderSettings` plus job options; the
     study renders with more samples per pixel than `synthglass render` by default)."""
 
     width: int = setting(630, "Image width in pixels (the paper trains at 630).")

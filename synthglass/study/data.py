@@ -23,11 +23,11 @@ from pathlib import Path
 
 import yaml
 
-from synthglass.engine.ablate_config import PROXY_LABEL, AblationConfig, RenderSection
 from synthglass.errors import UserError
 from synthglass.formats import gs3d, native
-from synthglass.identity import config_digest
 from synthglass.formats.splits import index_split
+from synthglass.identity import config_digest
+from synthglass.study.study_config import PROXY_LABEL, AblationConfig, RenderSection
 
 PROXY_RECORD = "synthglass_proxy.json"
 PROXY_FORMAT = "synthglass-proxy-target/1"
@@ -65,7 +65,7 @@ def write_family(folder: Path, stem: str, data: dict) -> Path:
 
 def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSection) -> None:
     """Render samples 0..n-1 of a family into `out` (missing ones only). RenderFailed."""
-    from synthglass.generate import RenderJob, run_job
+    from synthglass.job.run import RenderJob, run_job
 
     if out.is_dir() and set(range(n)) <= set(native.list_samples(out)):
         return

@@ -14,10 +14,10 @@ import copy
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from synthglass.identity import config_digest, result_identity
 from synthglass.engine import train_config
-from synthglass.engine.ablate_config import AblationConfig, knob_list
-from synthglass.engine.ablate_data import renders_for_training
+from synthglass.identity import config_digest, result_identity
+from synthglass.study.data import renders_for_training
+from synthglass.study.study_config import AblationConfig, knob_list
 
 REAL_NAME = "real"
 SYNTHETIC_NAME = "synthetic"

@@ -6,7 +6,7 @@ the same test split of the target domain, and the tables and plots that compare 
 `metrics.json`: written atomically when the cell is finished; `error.txt` when it failed),
 `results.csv`, `results.md` and the plots (`plot_real_fraction.png`, `plot_synthetic_size.png`,
 `plot_knobs.png`). Renders, exports and pretraining runs live in the cache folder
-(`ablate_data`, `<cache>/pretrain/<job id>/`) and are shared between cells.
+(`study.data`, `<cache>/pretrain/<job id>/`) and are shared between cells.
 
 A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
 (its last.pt), and retries failed cells from scratch. A cell that fails is recorded (error.txt,
@@ -28,11 +28,11 @@ from pathlib import Path
 
 import yaml
 
-from synthglass.engine import ablate_cells, ablate_data, ablate_report
-from synthglass.engine.ablate_cells import CellSpec, Planner, PretrainSpec
-from synthglass.engine.ablate_config import AblationConfig, config_to_dict
 from synthglass.errors import UserError
 from synthglass.identity import config_digest
+from synthglass.study import cells as study_cells, data as study_data, report as study_report
+from synthglass.study.cells import CellSpec, Planner, PretrainSpec
+from synthglass.study.study_config import AblationConfig, config_to_dict
 
 CELL_FORMAT = "synthglass-ablation-cell/1"
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
@@ -75,13 +75,13 @@ class Study:
         self.device, self.threads, self.log, self.shard = device, threads, log, shard
         self.cache = Path(config.cache) if config.cache else self.out / "cache"
         self.failed_pretraining: dict[str, str] = {}
-        self.target = ablate_data.target_root(config, self.cache, origin, build)  # may render the proxy
-        self.sets = ablate_data.SyntheticSets(config, self.cache)
-        target_identity = ({"proxy_target": config_digest(ablate_data.proxy_identity(config), 8)}
+        self.target = study_data.target_root(config, self.cache, origin, build)  # may render the proxy
+        self.sets = study_data.SyntheticSets(config, self.cache)
+        target_identity = ({"proxy_target": config_digest(study_data.proxy_identity(config), 8)}
                            if config.proxy_target is not None else {"root": config.real.root})
         self.planner = Planner(config, origin, target_identity, self.sets.identity)
-        self.tables = ablate_cells.table_cells(config)
-        self.cells = ablate_cells.expand_cells(config)
+        self.tables = study_cells.table_cells(config)
+        self.cells = study_cells.expand_cells(config)
         self.ids = {cell: self.planner.cell_id(cell) for cell in self.cells}
         self.groups = {cell: self.planner.group_id(cell) for cell in self.cells}
 
@@ -121,7 +121,7 @@ class Study:
     def shard_of(self, cell: CellSpec) -> int:
         """The shard that runs `cell`: by its pretraining job when it has one, so that a
         pretraining is never run by two shards."""
-        job = ablate_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell)
         key = self.planner.pretrain_id(job) if job is not None else self.ids[cell]
         return int(config_digest(key, 8), 16) % self.shard[1]
 
@@ -130,19 +130,19 @@ class Study:
         that shards started afterwards only train. Returns the synthetic run folders."""
         folders = {}
         for cell in self.cells:
-            job = ablate_cells.pretrain_of(cell)
+            job = study_cells.pretrain_of(cell)
             runs = [self.planner.cell_config(cell)]
             if job is not None:
                 runs.append(self.planner.pretrain_config(job))
             for train in filter(None, runs):
-                resolved = ablate_cells.resolve_roots(train, self.target, self.sets.view)
+                resolved = study_cells.resolve_roots(train, self.target, self.sets.view)
                 for source in resolved["data"]["sources"]:
                     if source["kind"] == "native":
                         folders[source["root"]] = Path(source["root"])
         return sorted(folders.values())
 
     def _cell_record(self, cell: CellSpec) -> dict:
-        job = ablate_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell)
         return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell],
                 "cell": asdict(cell), "target": str(self.target), "target_kind": self.config.target_label,
                 "pretrain": None if job is None else {"job_id": self.planner.pretrain_id(job),
@@ -158,7 +158,7 @@ class Study:
         write_json_atomic(folder / "cell.json", self._cell_record(cell))
         info = {"pretrain_seconds": None, "train_seconds": None, "train_steps": None}
         checkpoint = None
-        job = ablate_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell)
         if job is not None:
             checkpoint, pretrain_summary = self._pretrain(job)
             info["pretrain_seconds"] = pretrain_summary.get("seconds")
@@ -213,10 +213,10 @@ class Study:
         done, run = folder / "done.json", folder / "train"
         if done.is_file() and (run / "best.pt").is_file():
             return run / "best.pt", _read_json(done)
-        resolved = ablate_cells.resolve_roots(train, self.target, self.sets.view)
+        resolved = study_cells.resolve_roots(train, self.target, self.sets.view)
         if self.threads is not None:
             resolved["train"]["threads"] = self.threads
-        config = ablate_cells.checked_config(resolved, origin)
+        config = study_cells.checked_config(resolved, origin)
         resume = (run / "last.pt").is_file()
         summary = train_run(config, run, init=None if resume else init, resume=resume, device=self.device,
                             origin=origin)
@@ -230,11 +230,11 @@ class Study:
 
     # ------------------------------------------------------------------ outputs
 
-    def rows(self) -> list[ablate_report.CellRow]:
+    def rows(self) -> list[study_report.CellRow]:
         rows = []
         for cell in self.cells:
             folder = self.out / "cells" / self.ids[cell]
-            row = ablate_report.CellRow(
+            row = study_report.CellRow(
                 cell_id=self.ids[cell], group_id=self.groups[cell], source=cell.source, seed=cell.seed,
                 real_fraction=cell.real_fraction, synthetic_size=cell.synthetic_size, knob_off=cell.knob,
                 mix_ratio=cell.mix_ratio, info={"config": str(folder / "cell.json")})
@@ -255,14 +255,14 @@ class Study:
         self.out.mkdir(parents=True, exist_ok=True)
         rows = self.rows()
         target = self.config.target_label
-        ablate_report.write_csv(self.out / "results.csv", rows, list(METRIC_NAMES), target)
-        groups = ablate_report.group_rows(rows)
+        study_report.write_csv(self.out / "results.csv", rows, list(METRIC_NAMES), target)
+        groups = study_report.group_rows(rows)
 
-        def group_of(cells: list[CellSpec]) -> ablate_report.Group:
+        def group_of(cells: list[CellSpec]) -> study_report.Group:
             return groups[self.groups[cells[0]]]
 
         title = "Domain-gap study" + (f" on the {target}" if self.config.is_proxy else " on real data")
-        study = ablate_report.Study(title=title, target=target, is_proxy=self.config.is_proxy)
+        study = study_report.Study(title=title, target=target, is_proxy=self.config.is_proxy)
         study.sources = [group_of(cells) for cells in self.tables["sources"]]
         study.scale = [group_of(cells) for cells in self.tables["scale"]]
         baselines = {}
@@ -275,9 +275,9 @@ class Study:
         outputs = {"csv": str(self.out / "results.csv"), "md": str(self.out / "results.md")}
         plots = {}
         knob_pairs = [(s, g, b) for s, g, b in study.knobs if g.knob_off is not None and b is not None]
-        drawn = (("real_fraction", ablate_report.plot_real_fraction, study.sources),
-                 ("synthetic_size", ablate_report.plot_synthetic_size, study.scale),
-                 ("knobs", ablate_report.plot_knobs, knob_pairs))
+        drawn = (("real_fraction", study_report.plot_real_fraction, study.sources),
+                 ("synthetic_size", study_report.plot_synthetic_size, study.scale),
+                 ("knobs", study_report.plot_knobs, knob_pairs))
         for name, draw, groups_drawn in drawn:
             path = self.out / PLOT_FILES[name]
             if draw(path, groups_drawn, metrics, title):
@@ -297,13 +297,13 @@ class Study:
                         f"{len(pending)} pending. Measured time: training and evaluation of the cells "
                         f"{_duration(seconds)}, pretraining runs (each counted once) "
                         f"{_duration(self._pretrain_seconds())}; renders not included."]
-        md = ablate_report.render_markdown(study, list(self.config.report.table_metrics), metrics, plots)
-        ablate_report.write_markdown(self.out / "results.md", md)
+        md = study_report.render_markdown(study, list(self.config.report.table_metrics), metrics, plots)
+        study_report.write_markdown(self.out / "results.md", md)
         return outputs
 
     def _pretrain_seconds(self) -> float:
         """Training time of this study's finished pretraining jobs, each counted once."""
-        jobs = {self.planner.pretrain_id(job) for job in map(ablate_cells.pretrain_of, self.cells) if job}
+        jobs = {self.planner.pretrain_id(job) for job in map(study_cells.pretrain_of, self.cells) if job}
         total = 0.0
         for job_id in jobs:
             done = self.cache / "pretrain" / job_id / "done.json"

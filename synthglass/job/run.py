@@ -2,7 +2,7 @@
 
 This module runs a job: the run folder, shards, locks, resume, retries, and the processes that
 render (in this process, a local worker pool, or Ray actors), each holding one
-`render_worker.RenderWorker`, which renders one sample at a time.
+`worker.RenderWorker`, which renders one sample at a time.
 
 A run folder holds `config.yaml` (the resolved configuration; a rerun with another one is refused),
 one folder per finished sample (written under a temporary name, then renamed, so a sample folder
@@ -27,8 +27,8 @@ import yaml
 
 from synthglass.errors import UserError
 from synthglass.formats.native import FORMAT
-from synthglass.render_worker import TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker
-from synthglass.worker_pool import WorkersLost
+from synthglass.job.pool import WorkersLost
+from synthglass.job.worker import TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker
 
 
 @dataclass(frozen=True)
@@ -304,7 +304,7 @@ class _executor:
     """Context manager yielding `submit(list of arg tuples) -> iterator of records`.
 
     Each process that renders holds one RenderWorker. Locally those are spawned processes
-    (worker_pool.py), each with cores/K render threads, recycled after `job.samples_per_worker`
+    (pool.py), each with cores/K render threads, recycled after `job.samples_per_worker`
     samples so that memory stays flat in long runs, and watched: a worker that dies or stalls costs
     its sample one attempt, never a hang. A single worker with no more than that many samples
     renders in this process (no start-up cost). With Ray, each worker is a Ray actor.
@@ -324,7 +324,7 @@ class _executor:
         if self.job.workers == 1 and self.count <= self.job.samples_per_worker:
             self.in_process = RenderWorker(*worker_args)
             return lambda tasks: (self.in_process.render_safely(*task) for task in tasks)
-        from synthglass.worker_pool import StallRule, WorkerPool
+        from synthglass.job.pool import StallRule, WorkerPool
 
         self.pool = WorkerPool(
             workers=self.job.workers,
