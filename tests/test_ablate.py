@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,8 @@ from synthglass.study import cells as study_cells
 from synthglass.study import data as study_data
 from synthglass.study import report as study_report
 from synthglass.study import run as study_run
+from synthglass.study.sources import SOURCES
+from synthglass.study.sources import title as source_title
 from synthglass.study.study_config import PROXY_LABEL, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,6 +116,25 @@ def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
     assert weights == {"synthetic": 0.25, "real": 0.75}
     assert train["train"]["select_metric"] == "val/real/loss"
     assert train["data"]["real_fraction"] == 0.5 and train["train"]["seed"] == 1
+
+
+def test_each_source_decides_its_cells_configs_and_title(tmp_path):
+    bad = tmp_path / "study.yaml"
+    bad.write_text(yaml.safe_dump({"matrix": {"sources": ["real_first"]}}))
+    with pytest.raises(UserError, match=re.escape(f"allowed {list(SOURCES)}")):
+        load_config(bad)
+    config = load_config(FULL)
+    planner = full_planner(config)
+    cells = study_cells.expand_cells(config)
+    assert {cell.source for cell in cells} == set(SOURCES)
+    for cell in cells:
+        kind = SOURCES[cell.source]
+        assert (cell.real_fraction is not None) == kind.uses_real, cell
+        assert (cell.synthetic_size is not None) == kind.uses_synthetic, cell
+        assert (study_cells.pretrain_of(cell) is not None) == kind.pretrains, cell
+        assert planner.cell_config(cell) == kind.train_config(planner, cell)
+    assert planner.cell_config(study_cells.CellSpec("synthetic_only", seed=0, synthetic_size=10)) is None
+    assert source_title("mixed") == SOURCES["mixed"].title and source_title("other") == "other"
 
 
 def test_renders_for_training_counts_the_split():

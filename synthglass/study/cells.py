@@ -17,6 +17,7 @@ from pathlib import Path
 from synthglass.engine import train_config
 from synthglass.identity import config_digest, result_identity
 from synthglass.study.data import renders_for_training
+from synthglass.study.sources import SOURCES, CellSource
 from synthglass.study.study_config import AblationConfig, knob_list
 
 REAL_NAME = "real"
@@ -38,8 +39,9 @@ class CellSpec:
     mix_ratio: float | None = None
 
     @property
-    def uses_pretraining(self) -> bool:
-        return self.source in ("synthetic_only", "pretrain_finetune")
+    def kind(self) -> CellSource:
+        """How the cell trains (`sources.SOURCES`)."""
+        return SOURCES[self.source]
 
     def label(self) -> str:
         """Readable name: `pretrain_finetune-n2000-f0.25-s0`, `synthetic_only-n2000-no_camera-s0`."""
@@ -80,16 +82,12 @@ def table_cells(config: AblationConfig) -> dict[str, list[list[CellSpec]]]:
 
     def row(source: str, fraction: float | None, synthetic_size: int | None,
             knob: str | None = None) -> list[CellSpec]:
-        return [CellSpec(source=source, seed=seed,
-                         real_fraction=None if source == "synthetic_only" else fraction,
-                         synthetic_size=None if source == "real_only" else synthetic_size,
-                         knob=None if source == "real_only" else knob,
-                         mix_ratio=matrix.mix_ratio if source == "mixed" else None)
-                for seed in matrix.seeds]
+        fields = SOURCES[source].cell_fields(matrix, fraction, synthetic_size, knob)
+        return [CellSpec(source=source, seed=seed, **fields) for seed in matrix.seeds]
 
     tables: dict[str, list[list[CellSpec]]] = {"sources": [], "scale": [], "knobs": []}
     for source in matrix.sources:
-        if source == "synthetic_only":
+        if not SOURCES[source].uses_real:  # no real-data budget: one row
             tables["sources"].append(row(source, None, size))
         else:
             tables["sources"] += [row(source, fraction, size) for fraction in matrix.real_fractions]
@@ -114,7 +112,7 @@ def expand_cells(config: AblationConfig) -> list[CellSpec]:
 
 
 def pretrain_of(cell: CellSpec) -> PretrainSpec | None:
-    if not cell.uses_pretraining:
+    if not cell.kind.pretrains:
         return None
     return PretrainSpec(cell.synthetic_size, cell.knob, cell.seed)
 
@@ -143,11 +141,11 @@ class Planner:
         validation fraction."""
         return renders_for_training(size, float(base["data"]["val_fraction"]))
 
-    def _synthetic_source(self, knob: str | None, n: int, weight: float) -> dict:
+    def synthetic_source(self, knob: str | None, n: int, weight: float) -> dict:
         return {"kind": "native", "root": synthetic_placeholder(knob, n), "weight": weight,
                 "name": SYNTHETIC_NAME, "make": None, "depth_from_planes": None}
 
-    def _real_source(self, weight: float) -> dict:
+    def real_source(self, weight: float) -> dict:
         return {"kind": "gs3d", "root": TARGET_PLACEHOLDER, "weight": weight, "name": REAL_NAME, "make": None,
                 "depth_from_planes": None}
 
@@ -156,28 +154,19 @@ class Planner:
     def pretrain_config(self, job: PretrainSpec) -> dict:
         data = copy.deepcopy(self.pretrain_base)
         n = self.synthetic_runs(job.synthetic_size, data)
-        data["data"]["sources"] = [self._synthetic_source(job.knob, n, 1.0)]
+        data["data"]["sources"] = [self.synthetic_source(job.knob, n, 1.0)]
         data["data"]["native_test_fraction"] = 0.0  # cells are tested on the target, never on renders
         data["data"]["max_samples"] = None
         data["train"]["seed"] = job.seed
         return data
 
     def cell_config(self, cell: CellSpec) -> dict | None:
-        """The cell's own training run (None for synthetic_only: its pretraining is the run)."""
-        if cell.source == "synthetic_only":
-            return None
+        """The cell's own training run (None when its pretraining is the run)."""
+        return cell.kind.train_config(self, cell)
+
+    def finetune_config(self, cell: CellSpec, sources: list[dict]) -> dict:
+        """The fine-tuning base on `sources` at the cell's real fraction and seed."""
         data = copy.deepcopy(self.finetune_base)
-        sources = [self._real_source(1.0)]
-        if cell.source == "mixed":
-            n = self.synthetic_runs(cell.synthetic_size, data)
-            sources = [self._synthetic_source(cell.knob, n, cell.mix_ratio),
-                       self._real_source(1.0 - cell.mix_ratio)]
-            data["data"]["native_test_fraction"] = 0.0
-            # Select and schedule on the target's validation split, not on the renders'.
-            for section, key in (("train", "select_metric"), ("scheduler", "monitor")):
-                name = data[section][key]
-                if name.startswith("val/") and name.count("/") == 1:
-                    data[section][key] = f"val/{REAL_NAME}/{name[4:]}"
         data["data"]["sources"] = sources
         data["data"]["real_fraction"] = cell.real_fraction
         data["data"]["max_samples"] = None

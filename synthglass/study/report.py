@@ -14,14 +14,13 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from synthglass.study.sources import title as source_title
+
 LOWER_IS_BETTER = frozenset({"seg_mae", "ber", "abs_rel", "depth_mae", "rmse"})
 """Flat metric names (engine.evaluate.METRIC_NAMES) where smaller is better."""
 METRIC_TITLES = {"iou": "IoU", "f1": "F1", "fbeta": "max F_beta", "seg_mae": "MAE (seg)", "ber": "BER",
                  "abs_rel": "Abs. Rel.", "depth_mae": "MAE (depth)", "rmse": "RMSE", "delta1": "δ1",
                  "delta2": "δ2", "delta3": "δ3"}
-SOURCE_TITLES = {"real_only": "real only", "synthetic_only": "synthetic only (zero-shot)",
-                 "pretrain_finetune": "synthetic pretraining + real fine-tuning",
-                 "mixed": "synthetic + real mixed"}
 CSV_FIELDS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off", "mix_ratio",
               "seed", "target", "status", "error", "train_steps", "train_seconds", "pretrain_seconds",
               "eval_seconds", "test_images", "checkpoint", "config")
@@ -230,21 +229,21 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
               "split only and is evaluated on the same test split.", ""]
     if study.sources:
         lines += ["## Training sources and real-data budget", ""]
-        described = [([SOURCE_TITLES.get(g.source, g.source), _fraction_text(g.real_fraction),
+        described = [([source_title(g.source), _fraction_text(g.real_fraction),
                        _size_text(g.synthetic_size)], g) for g in study.sources]
         lines += [markdown_table(["source", "real data", "synthetic images"], described, table_metrics), ""]
         if "real_fraction" in plots:
             lines += [f"![metrics vs real fraction]({plots['real_fraction']})", ""]
     if study.scale:
         lines += ["## Synthetic scale", ""]
-        described = [([SOURCE_TITLES.get(g.source, g.source), _size_text(g.synthetic_size),
+        described = [([source_title(g.source), _size_text(g.synthetic_size),
                        _fraction_text(g.real_fraction)], g) for g in study.scale]
         lines += [markdown_table(["source", "synthetic images", "real data"], described, table_metrics), ""]
         if "synthetic_size" in plots:
             lines += [f"![metrics vs synthetic size]({plots['synthetic_size']})", ""]
     if study.knobs:
         lines += ["## Leave-one-out randomisation", ""]
-        described = [([g.knob_off or "none (all on)", SOURCE_TITLES.get(g.source, g.source),
+        described = [([g.knob_off or "none (all on)", source_title(g.source),
                        _fraction_text(g.real_fraction)], g) for _, g, _ in study.knobs]
         lines += [markdown_table(["knob off", "source", "real data"], described, table_metrics), ""]
         lines += ["What each knob buys (metric with every knob on minus metric with the knob off, per "
@@ -262,7 +261,7 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
                 places = _decimals(metric)
                 text = "–" if math.isnan(mean) else f"{mean:+.{places}f}"
                 values.append(text if math.isnan(spread) else f"{text} ± {spread:.{places}f}")
-            cells = [group.knob_off, SOURCE_TITLES.get(source, source)] + values
+            cells = [group.knob_off, source_title(source)] + values
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
         if "knobs" in plots:
@@ -328,14 +327,14 @@ def plot_real_fraction(path: Path, groups: list[Group], metrics: list[str], titl
     figure, axes = _panels(plt, metrics, title)
     for axis, metric in zip(axes, metrics):
         for source, members in by_source.items():
-            if source == "synthetic_only":
+            if members[0].real_fraction is None:  # trained without real data: one level
                 level = members[0].mean(metric)
                 if not math.isnan(level):
-                    axis.axhline(level, linestyle="--", color="grey", label=SOURCE_TITLES[source])
+                    axis.axhline(level, linestyle="--", color="grey", label=source_title(source))
                 continue
             members = sorted(members, key=lambda g: g.real_fraction)
             xs = [100 * g.real_fraction for g in members]
-            _errorbar(axis, xs, members, metric, SOURCE_TITLES.get(source, source))
+            _errorbar(axis, xs, members, metric, source_title(source))
         axis.set_xlabel("real training data (% of the training split)")
         axis.set_ylabel(_label(metric))
         axis.set_xticks([100 * f for f in fractions])
@@ -356,7 +355,7 @@ def plot_synthetic_size(path: Path, groups: list[Group], metrics: list[str], tit
         for source in sorted({g.source for g in groups}):
             members = sorted((g for g in groups if g.source == source), key=lambda g: g.synthetic_size)
             xs = [g.synthetic_size for g in members]
-            _errorbar(axis, xs, members, metric, SOURCE_TITLES.get(source, source))
+            _errorbar(axis, xs, members, metric, source_title(source))
         if len(sizes) > 1 and sizes[-1] / sizes[0] >= 10:
             axis.set_xscale("log")
         axis.set_xlabel("synthetic training images")
@@ -388,7 +387,7 @@ def plot_knobs(path: Path, pairs: list[tuple[str, Group, Group]], metrics: list[
                         heights.append(0.0 if math.isnan(value) else value)
                         errors.append(0.0 if math.isnan(spread) else spread)
             axis.bar(xs, heights, width=width, yerr=errors, capsize=3,
-                     label=SOURCE_TITLES.get(source, source))
+                     label=source_title(source))
         axis.axhline(0.0, color="black", linewidth=0.8)
         axis.set_xticks(range(len(knobs)))
         axis.set_xticklabels(knobs, rotation=30, ha="right", fontsize=8)

@@ -164,10 +164,9 @@ class Study:
             info["pretrain_seconds"] = pretrain_summary.get("seconds")
             info["train_steps"] = pretrain_summary.get("steps")
         own = self.planner.cell_config(cell)
-        if own is not None:
-            init = checkpoint if cell.source == "pretrain_finetune" else None
+        if own is not None:  # a run of its own, fine-tuning the pretraining when there is one
             origin = f"{self.origin} (cell {self.ids[cell]})"
-            checkpoint, train_summary = self._train(own, folder, init, origin)
+            checkpoint, train_summary = self._train(own, folder, checkpoint, origin)
             info["train_seconds"] = train_summary.get("seconds")
             info["train_steps"] = train_summary.get("steps")
         start = time.perf_counter()

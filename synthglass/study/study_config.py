@@ -20,14 +20,13 @@ from typing import Any, Literal
 from synthglass import identity, resources, typed_config
 from synthglass.errors import UserError
 from synthglass.job.worker import RenderSettings
+from synthglass.study.sources import SOURCES, SYNTHETIC_SOURCES
 from synthglass.typed_config import section, setting
 
-SOURCES = ("real_only", "synthetic_only", "pretrain_finetune", "mixed")
-"""Ways to train a cell: on the real training split only; on renders only (zero-shot on the
-target); pretraining on renders then fine-tuning on real data; renders and real data mixed in
-every epoch at `matrix.mix_ratio`."""
-Source = Literal["real_only", "synthetic_only", "pretrain_finetune", "mixed"]
-SyntheticSource = Literal["synthetic_only", "pretrain_finetune", "mixed"]
+Source = Literal[tuple(SOURCES)]
+"""A way to train a cell (`sources.SOURCES`)."""
+SyntheticSource = Literal[SYNTHETIC_SOURCES]
+"""A way to train a cell that uses renders."""
 
 PROXY_LABEL = "proxy target domain, not real data"
 """What every output says about a study whose target domain is the rendered stand-in."""
@@ -277,7 +276,7 @@ def _check(config: AblationConfig, origin: str) -> None:
     """Checks across sections; UserError naming the file and the key."""
     from synthglass.engine import evaluate
 
-    needs_synthetic = (any(s != "real_only" for s in config.matrix.sources) or config.matrix.knobs
+    needs_synthetic = (any(SOURCES[s].uses_synthetic for s in config.matrix.sources) or config.matrix.knobs
                        or config.matrix.synthetic_sizes)
     if needs_synthetic and config.synthetic_size is None:
         raise UserError(f"{origin}: synthetic.size is null and matrix.synthetic_sizes is empty: give the "
