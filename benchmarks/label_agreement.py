@@ -2,7 +2,7 @@
 
     python benchmarks/label_agreement.py [--n 200] [--seed 0] [--scene mix] [--width 128] [--height 102]
 
-Builds samples 0..n-1 of a family as a render job does (`sample_rng(seed, index)`), labels them and
+Builds samples 0..n-1 of a family as a render job does (`scene_rng(seed, index)`), labels them and
 casts one Mitsuba ray through every pixel centre (`pixel_hits`; no RGB is rendered), then compares
 with `synthglass.labels.agreement`: pixels whose instance label is not the pane Mitsuba hits first
 (all, and outside the tolerance band of centres within BAND_RADIUS_PX of an edge between two
@@ -24,7 +24,7 @@ from synthglass.labels import agreement as label_agreement
 from synthglass.labels.compute import compute_labels
 from synthglass.render.mitsuba import pixel_hits
 from synthglass.render.variant import select_variant
-from synthglass.scene import build_scene, sample_rng
+from synthglass.scene import build_scene, scene_rng
 
 COLUMNS = ("samples", "pixels", "disagree", "disagree_in_band", "disagree_outside_band",
            "depth_wrong_outside_band", "samples_disagreeing_outside_band", "band")
@@ -47,7 +47,7 @@ def main() -> None:
     worst: dict[str, tuple[int, int]] = {}
     start = time.perf_counter()
     for index in range(args.n):
-        scene = build_scene(config, sample_rng(args.seed, index))
+        scene = build_scene(config, scene_rng(args.seed, index))
         family = Path(scene.info.get("mix_member", scene.family)).stem
         labels = compute_labels(scene, args.width, args.height)
         hits = pixel_hits(scene, args.width, args.height)

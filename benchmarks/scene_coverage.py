@@ -4,7 +4,7 @@
                                         [--csv per_image.csv]
 
 Builds samples 0..n-1 of a run exactly as `synthglass render` does (`build_scene(config,
-sample_rng(seed, i))`), computes their exact labels with `labels.compute_labels` at a small size
+scene_rng(seed, i))`), computes their exact labels with `labels.compute_labels` at a small size
 and counts per image what `synthglass stats` counts (synthglass/formats/stats.py): planes = distinct plane
 ids among panes with visible pixels, the glass depth range over pixels with glass depth > 0,
 lighting and environment. Prints a per-family table and the histogram of planes per image, next
@@ -32,7 +32,7 @@ import numpy as np
 from synthglass import family_config, resources
 from synthglass.formats.stats import CSV_COLUMNS, PAPER_REFERENCE
 from synthglass.labels.compute import compute_labels
-from synthglass.scene import build_scene, sample_rng
+from synthglass.scene import build_scene, scene_rng
 
 MAX_PLANES_SHOWN = 12
 
@@ -94,7 +94,7 @@ def main() -> int:
     start = time.perf_counter()
     for index in range(args.n):
         begin = time.perf_counter()
-        scene = build_scene(config, sample_rng(args.seed, index))
+        scene = build_scene(config, scene_rng(args.seed, index))
         build_ms[scene.family].append(1e3 * (time.perf_counter() - begin))
         records.append({"name": f"{index:06d}", **image_record(scene, args.width, args.height)})
     elapsed = time.perf_counter() - start

@@ -1,10 +1,10 @@
 """Typed, validated scene-family configurations (`synthglass/scenes/*.yaml`).
 
-A family file names itself (`family`) and its builder (`builder`, a name in BUILDER_NAMES that
-`synthglass.scene.builders.BUILDERS` implements) and fills sections whose fields are the frozen
-dataclasses below: the sections every builder reads (COMMON_SECTIONS: camera, panes, lighting,
-materials, furniture, exterior, randomize, sensor) and the builder's layout sections
-(BUILDER_SECTIONS, e.g. `room` or `corridor`); a section the builder does not read is an error.
+A family file names itself (`family`) and its builder (`builder`, a registered `Family`: see
+`families()`) and fills sections whose fields are frozen dataclasses: the sections every builder
+reads (COMMON_SECTIONS: camera, panes, lighting, materials, furniture, exterior, randomize, sensor,
+declared here) and the builder's layout sections (its config class's `sections`, e.g. `room`, the
+one layout section declared here, or `corridor`); a section the builder does not read is an error.
 Every field is a `typed_config.setting`: a docstring (see `field_docs`), its allowed bounds or
 options, and a default, so a family file lists only what differs. In YAML, a random quantity is a
 `[lo, hi]` list (a scalar means fixed), a categorical choice is an `{option: weight}` map (a single
@@ -12,8 +12,11 @@ option name means that option always), probabilities are numbers in [0, 1]. A `b
 family instead lists `mix: [{file, weight}]` entries, paths relative to the mix file; a resolved
 mix (`config_to_dict`) holds each member inline under `config`.
 
-New families add a builder name and, where they need them, new section dataclasses (one field in
-FamilyConfig each); existing files stay valid because every field has a default.
+A family is declared in its own module of `synthglass.scene`: its layout section dataclass, a
+FamilyConfig subclass with that section as a field (its `sections` and `lowest_ceilings`), the
+builder function and `FAMILY = Family(name, config class, builder)`, listed once in
+`synthglass.scene.builders.FAMILIES`. The room family's config is FamilyConfig itself. Existing
+files stay valid because every field has a default.
 
 Ablations: `with_knob_off(config, knob)` for a knob in KNOBS switches one randomisation off (in
 every member of a mix); `config_to_dict` of the result is the derived family file to render.
@@ -27,10 +30,12 @@ whose one-line message names the file (or the override), the key path (e.g.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, ClassVar
 
 import numpy as np
 import yaml
@@ -54,12 +59,27 @@ from synthglass.typed_config import (
 )
 
 __all__ = [
-    "BUILDER_NAMES", "BUILDER_SECTIONS", "Choice", "FamilyConfig", "IntRange", "KNOBS", "MixMember",
-    "Range", "builder_sections", "config_from_dict", "config_to_dict", "documented_yaml",
-    "family_with_changes", "field_docs", "fixed_camera", "load_family", "with_knob_off",
+    "COMMON_SECTIONS", "Choice", "Family", "FamilyConfig", "IntRange", "KNOBS", "MixMember", "Range",
+    "builder_sections", "config_from_dict", "config_to_dict", "documented_yaml", "families",
+    "family_with_changes", "field_docs", "fixed_camera", "load_family", "weighted_index",
+    "with_knob_off",
 ]
 
 # ----------------------------------------------------------------------------- value types
+
+
+def weighted_index(rng: np.random.Generator, weights) -> int:
+    """An index drawn with probability proportional to `weights` (non-negative, not all zero).
+
+    The one weighted draw of `Choice.sample` and the scene builders (furniture areas, openings,
+    camera sides and aims). Draws exactly one number (`rng.random()`), as
+    `rng.choice(len(weights), p=...)` does, and gives the same index (tests/test_draws.py): the
+    generator's later draws do not depend on which of the two a caller uses.
+    """
+    cumulative = np.cumsum(np.asarray(weights, dtype=np.float64))
+    index = int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right"))
+    # u * total may round up to the total itself.
+    return min(index, len(cumulative) - 1)
 
 
 @dataclass(frozen=True)
@@ -129,10 +149,7 @@ class Choice:
         return tuple(name for name, weight in self.weights if weight > 0)
 
     def sample(self, rng: np.random.Generator) -> str:
-        names = [name for name, _ in self.weights]
-        cumulative = np.cumsum([weight for _, weight in self.weights])
-        index = int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right"))
-        return names[min(index, len(names) - 1)]
+        return self.weights[weighted_index(rng, [weight for _, weight in self.weights])][0]
 
     def to_yaml(self) -> dict:
         return dict(self.weights)
@@ -164,7 +181,7 @@ class Choice:
         return cls(tuple(pairs))
 
 
-def _probability(default: float, doc: str):
+def probability(default: float, doc: str):
     return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0)
 
 
@@ -172,17 +189,9 @@ def _probability(default: float, doc: str):
 REAL_FOV_X_DEG = 2.0 * math.degrees(math.atan(1280 * 4.8e-3 / 2.0 / 6.0))
 REAL_ASPECT = 1280 / 1024
 
-# Builders a family may name; synthglass.scene.builders.BUILDERS implements each of them.
-BUILDER_NAMES = ("room", "corridor", "shopfront", "atrium", "stair", "curtain_wall", "meeting_room",
-                 "layered", "skylight")
-# Sections every builder reads; BUILDER_SECTIONS adds each builder's own layout sections.
+# Sections every builder reads; a family's config class adds its own layout `sections`.
 COMMON_SECTIONS = ("camera", "panes", "lighting", "materials", "furniture", "exterior", "randomize",
                    "sensor")
-BUILDER_SECTIONS = {
-    "room": ("room",), "corridor": ("corridor",), "shopfront": ("shopfront",), "atrium": ("atrium",),
-    "stair": ("stair",), "curtain_wall": ("curtain_wall",), "meeting_room": ("room", "meeting_room"),
-    "layered": ("room", "layered"), "skylight": ("room", "skylight"),
-}
 
 
 # ----------------------------------------------------------------------------- sections
@@ -222,12 +231,12 @@ class CameraConfig:
         Range(0.0, 0.8), "how far from the centre of the aimed glass the aim point lies, as a fraction "
         "of its half width and half height (a multi-plane view's point on the second plane: from that "
         "pane's point nearest to the aim point)", 0.0, 1.0)
-    along_glass_probability: float = _probability(
+    along_glass_probability: float = probability(
         0.0, "the optical axis runs along the aimed glass's plane (down a corridor, along a facade) "
         "instead of towards the aim point")
     min_glass_fraction: float = setting(
         0.03, "least fraction of the image that glass (ignoring occluders) must cover", 0.0, 1.0)
-    multi_plane_probability: float = _probability(
+    multi_plane_probability: float = probability(
         0.6, "the view must show several glass planes (corner, oblique and along-the-wall views): "
         "enough distinct planes are the first hit of the visibility test's grid of rays, and the "
         "camera steps back from a chord between the aim point and a point on a pane of another plane "
@@ -272,12 +281,12 @@ class PanesConfig:
         options=("window_band", "door", "partition"))
     window_panes: IntRange = setting(IntRange(1, 5), "panes side by side in one window band", 1, 50)
     window_pane_width_m: Range = setting(Range(0.6, 1.6), "width of one window pane", 0.1, 20.0)
-    window_full_height_probability: float = _probability(
+    window_full_height_probability: float = probability(
         0.25, "a window band runs from floor to ceiling")
     window_sill_m: Range = setting(Range(0.3, 1.0), "height of a window opening above the floor", 0.0, 20.0)
     window_height_m: Range = setting(
         Range(1.0, 2.2), "height of a window opening (clipped to fit below the ceiling)", 0.2, 50.0)
-    window_transom_probability: float = _probability(
+    window_transom_probability: float = probability(
         0.2, "a tall window band is split by a transom into an upper and a lower row (coplanar)")
     door_leaves: IntRange = setting(IntRange(1, 2), "leaves of a glass door", 1, 2)
     door_width_m: Range = setting(Range(0.8, 1.1), "width of one door leaf", 0.3, 5.0)
@@ -285,12 +294,12 @@ class PanesConfig:
         Range(2.0, 2.4), "height of a door leaf (clipped below the ceiling)", 1.0, 10.0)
     partition_panes: IntRange = setting(IntRange(2, 6), "panes side by side in a partition", 1, 50)
     partition_pane_width_m: Range = setting(Range(0.8, 1.6), "width of one partition pane", 0.2, 20.0)
-    partition_frameless_probability: float = _probability(
+    partition_frameless_probability: float = probability(
         0.3, "partition panes are butt-jointed without mullions")
-    partition_base_probability: float = _probability(
+    partition_base_probability: float = probability(
         0.25, "a partition stands on a solid base instead of reaching the floor")
     partition_base_height_m: Range = setting(Range(0.8, 1.1), "height of a partition's solid base", 0.1, 5.0)
-    partition_door_probability: float = _probability(
+    partition_door_probability: float = probability(
         0.3, "one partition pane is a door leaf (only without a base)")
     frame_width_m: Range = setting(Range(0.04, 0.1), "face width of frames around glass", 0.005, 1.0)
     mullion_width_m: Range = setting(Range(0.04, 0.1), "face width of mullions between panes", 0.005, 1.0)
@@ -300,13 +309,13 @@ class PanesConfig:
     tint_strength: Range = setting(
         Range(0.0, 0.08), "how far the transmittance departs from white towards green/blue", 0.0, 1.0)
     roughness: Range = setting(Range(0.0, 0.0), "glass surface roughness; 0 = clear", 0.0, 1.0)
-    slab_probability: float = _probability(
+    slab_probability: float = probability(
         1.0, "an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, "
         "else a thin sheet")
     tint_color: Choice = setting(
         Choice.of(float_glass=1.0), "hue of the tint: float_glass (green to blue-grey), grey or bronze",
         options=("float_glass", "grey", "bronze"))
-    coated_probability: float = _probability(
+    coated_probability: float = probability(
         0.0, "an element's glass has a reflective (solar-control) coating")
     coated_reflectance: Range = setting(
         Range(0.1, 0.3), "reflectance at normal incidence of each face of coated glass (plain glass: "
@@ -317,18 +326,18 @@ class PanesConfig:
         "glass held by small plates at its corners; used where an element allows it)",
         options=("box", "beaded", "patch"))
     bead_width_m: Range = setting(Range(0.01, 0.025), "how far a glazing bead laps over the glass", 0.002, 0.2)
-    frosted_band_probability: float = _probability(
+    frosted_band_probability: float = probability(
         0.0, "a vertical pane carries a frosted band across its width (a separate coplanar pane of "
         "rough glass: same plane, own pane id)")
     frosted_band_center_m: Range = setting(
         Range(0.9, 1.6), "height of a frosted band's centre above the floor", 0.0, 20.0)
     frosted_band_height_m: Range = setting(Range(0.08, 0.5), "height of a frosted band", 0.01, 5.0)
     frosted_roughness: Range = setting(Range(0.15, 0.5), "roughness of frosted glass", 0.01, 1.0)
-    dirt_probability: float = _probability(
+    dirt_probability: float = probability(
         0.0, "a pane is dirty or smudged: a slight uniform roughness (rough glass passes no direct "
         "sunlight in the renderer: keep it rare on sunlit windows)")
     dirt_roughness: Range = setting(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
-    sticker_probability: float = _probability(
+    sticker_probability: float = probability(
         0.0, "a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass)")
     sticker_count: IntRange = setting(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
     sticker_size_m: Range = setting(Range(0.05, 0.35), "side of a sticker", 0.01, 2.0)
@@ -347,14 +356,14 @@ class LightingConfig:
         Range(0.8, 3.0), "overcast sky radiance at the horizon (the zenith is brighter)", 0.0, 1000.0)
     sun_irradiance: Range = setting(Range(3.0, 10.0), "sun irradiance (day)", 0.0, 10000.0)
     sun_elevation_deg: Range = setting(Range(10.0, 65.0), "sun elevation above the horizon", 0.0, 90.0)
-    sun_through_window_probability: float = _probability(
+    sun_through_window_probability: float = probability(
         0.7, "the sun's azimuth is chosen so that it shines in through an outer glass element")
     ceiling_light_radiance: Range = setting(Range(5.0, 20.0), "radiance of a ceiling panel", 0.0, 10000.0)
     ceiling_light_size_m: Range = setting(Range(0.3, 0.8), "side of a square ceiling panel", 0.05, 5.0)
     ceiling_light_spacing_m: Range = setting(Range(1.8, 3.2), "distance between ceiling panels", 0.3, 50.0)
     color_temperature_k: Range = setting(Range(2700.0, 6500.0), "colour temperature of the ceiling lights",
                                       1500.0, 12000.0)
-    lights_on_by_day_probability: float = _probability(
+    lights_on_by_day_probability: float = probability(
         0.4, "the ceiling lights are on in daylight too (always when no glass looks outside)")
     exposure_key: float = setting(
         0.18, "linear value the log-average image radiance is exposed to (scene.exposure_ev)", 0.01, 1.0)
@@ -388,7 +397,7 @@ class FurnitureConfig:
         "kinds of furniture and distractors: bench, bin and car are street objects; crate is a "
         "people-sized box", options=("table", "chair", "shelf", "cabinet", "person", "plant", "bench",
                                      "bin", "car", "crate"))
-    near_glass_probability: float = _probability(0.35, "an item is placed just in front of glass")
+    near_glass_probability: float = probability(0.35, "an item is placed just in front of glass")
 
 
 @dataclass(frozen=True)
@@ -429,148 +438,8 @@ class RandomizeConfig:
 
 
 @dataclass(frozen=True)
-class CorridorConfig:
-    """A corridor along +z with rooms behind glass partitions on one or both sides."""
-
-    length_m: Range = setting(Range(10.0, 35.0), "corridor length", 4.0, 200.0)
-    width_m: Range = setting(Range(1.8, 3.2), "corridor width", 1.0, 20.0)
-    height_m: Range = setting(Range(2.6, 3.2), "floor to ceiling", 2.0, 20.0)
-    glazed_sides: IntRange = setting(IntRange(1, 2), "sides of the corridor with glazed rooms", 1, 2)
-    room_depth_m: Range = setting(Range(3.0, 5.5), "depth of a room behind the corridor wall", 1.5, 50.0)
-    bay_width_m: Range = setting(Range(2.5, 5.0), "width of one room along the corridor", 1.5, 50.0)
-    glazed_bay_probability: float = _probability(0.8, "a room's corridor wall is glazed")
-    setback_probability: float = _probability(
-        0.0, "a glazed room front stands back from the corridor's wall line (a niche: its own plane, "
-        "parallel to its neighbours')")
-    setback_m: Range = setting(Range(0.15, 0.6), "how far a set-back room front stands behind the wall line",
-                            0.01, 5.0)
-    end_doors_probability: float = _probability(0.6, "glass doors close the corridor's far end")
-    window_probability: float = _probability(0.5, "a room has a window in its outer wall")
-
-
-@dataclass(frozen=True)
-class ShopfrontConfig:
-    """A shop or cafe front in a street: facade, shop windows, glass door, the shop behind."""
-
-    shop_width_m: Range = setting(Range(5.0, 12.0), "width of the shop front", 2.0, 100.0)
-    shop_depth_m: Range = setting(Range(4.0, 10.0), "depth of the shop behind its front", 2.0, 100.0)
-    shop_height_m: Range = setting(Range(3.0, 4.5), "floor to ceiling inside the shop", 2.0, 20.0)
-    storeys_above: IntRange = setting(IntRange(0, 4), "storeys of facade above the shop", 0, 50)
-    sidewalk_m: Range = setting(Range(2.5, 6.0), "sidewalk width in front of the facade", 1.0, 50.0)
-    street_width_m: Range = setting(Range(8.0, 20.0), "distance from the facade to the buildings opposite",
-                                 3.0, 200.0)
-    window_columns: IntRange = setting(IntRange(1, 4), "shop-window panes beside the door", 1, 20)
-    double_door_probability: float = _probability(0.5, "the entrance has two door leaves")
-    transom_probability: float = _probability(0.4, "a row of transom lights runs above the shop windows")
-    awning_probability: float = _probability(0.3, "an awning (a box) shades the front")
-    recess_probability: float = _probability(
-        0.4, "the entrance is recessed: the door stands behind the facade between glass side lights")
-    camera_outside_probability: float = _probability(
-        0.65, "the camera stands in the street (else inside the shop, looking out)")
-
-
-@dataclass(frozen=True)
-class AtriumConfig:
-    """A library or atrium hall: levels of walkways around a central void, glass balustrades."""
-
-    levels: IntRange = setting(IntRange(2, 4), "storeys, the ground floor included", 2, 20)
-    level_height_m: Range = setting(Range(3.4, 4.5), "floor to floor", 2.5, 20.0)
-    hall_width_m: Range = setting(Range(14.0, 26.0), "hall extent along x", 6.0, 200.0)
-    hall_depth_m: Range = setting(Range(14.0, 26.0), "hall extent along z", 6.0, 200.0)
-    void_fraction: Range = setting(Range(0.35, 0.6), "void size as a fraction of the hall's width and depth",
-                                0.1, 0.9)
-    slab_thickness_m: Range = setting(Range(0.25, 0.4), "thickness of the walkway slabs", 0.05, 2.0)
-    balustrade_height_m: Range = setting(Range(0.95, 1.15), "height of the glass balustrades", 0.3, 3.0)
-    balustrade_pane_width_m: Range = setting(Range(0.9, 1.6), "width of one balustrade pane", 0.2, 10.0)
-    handrail_probability: float = _probability(0.7, "the balustrades carry a handrail on top")
-    roof_glazing_probability: float = _probability(0.35, "a glass roof covers the void")
-    window_probability: float = _probability(0.5, "the ground floor's outer walls have windows")
-
-
-@dataclass(frozen=True)
-class StairConfig:
-    """An escalator or staircase between two levels with glass balustrades along the incline."""
-
-    kind: Choice = setting(Choice.of(escalator=0.5, staircase=0.5), "what climbs between the levels",
-                        options=("escalator", "staircase"))
-    rise_m: Range = setting(Range(3.6, 5.5), "height of the upper level above the lower", 2.4, 30.0)
-    incline_deg: Range = setting(Range(27.0, 35.0), "slope of the incline", 15.0, 50.0)
-    width_m: Range = setting(Range(1.0, 1.8), "width between the balustrades", 0.5, 5.0)
-    pair_probability: float = _probability(0.5, "two runs side by side (up and down)")
-    tilt_deg: Range = setting(Range(0.0, 12.0), "outward lean of the balustrade glass from vertical", 0.0, 45.0)
-    balustrade_height_m: Range = setting(Range(0.9, 1.1), "height of the glass above the steps", 0.3, 3.0)
-    pane_length_m: Range = setting(Range(1.0, 2.0), "length of one balustrade pane along the incline",
-                                0.2, 10.0)
-    hall_width_m: Range = setting(Range(12.0, 22.0), "hall extent across the runs (x)", 6.0, 200.0)
-    hall_depth_m: Range = setting(Range(18.0, 30.0), "hall extent along the runs (z)", 8.0, 200.0)
-    upper_height_m: Range = setting(Range(3.0, 4.0), "floor to ceiling on the upper level", 2.0, 20.0)
-
-
-@dataclass(frozen=True)
-class CurtainWallConfig:
-    """A room behind a curtain wall of vertical facets turned by small angles (multi-angle glass)."""
-
-    facets: IntRange = setting(IntRange(3, 9), "facets side by side", 2, 60)
-    facet_width_m: Range = setting(Range(1.2, 2.4), "width of one facet", 0.3, 20.0)
-    facet_angle_deg: Range = setting(Range(2.0, 15.0), "angle between neighbouring facets", 0.5, 45.0)
-    layout: Choice = setting(Choice.of(arc=0.6, zigzag=0.4),
-                          "arc: every joint turns the same way; zigzag: joints alternate",
-                          options=("arc", "zigzag"))
-    rows: IntRange = setting(IntRange(1, 3), "panes above each other in a facet (coplanar)", 1, 20)
-    room_depth_m: Range = setting(Range(6.0, 14.0), "depth of the room behind the wall", 2.0, 200.0)
-    height_m: Range = setting(Range(3.0, 5.5), "floor to ceiling", 2.0, 50.0)
-    camera_outside_probability: float = _probability(
-        0.35, "the camera stands outside, in front of the facade (else in the room)")
-
-
-@dataclass(frozen=True)
-class MeetingRoomConfig:
-    """Glass boxes (meeting rooms) standing in an open-plan room: perpendicular glass walls."""
-
-    boxes: IntRange = setting(IntRange(1, 2), "glass boxes in the room", 1, 10)
-    box_width_m: Range = setting(Range(2.5, 5.0), "box extent along x", 1.0, 50.0)
-    box_depth_m: Range = setting(Range(2.5, 4.5), "box extent along z", 1.0, 50.0)
-    glass_sides: IntRange = setting(IntRange(2, 4), "glazed sides of a box (the others are solid)", 1, 4)
-    corner_post_probability: float = _probability(
-        0.5, "glass sides meet at a corner post (else butt-jointed glass)")
-    own_ceiling_probability: float = _probability(
-        0.3, "a box has its own solid ceiling below the room's")
-
-
-@dataclass(frozen=True)
-class LayeredConfig:
-    """Glass behind glass: parallel partitions with doors, display cases."""
-
-    layers: IntRange = setting(IntRange(2, 3), "parallel glazed partitions across the room", 0, 6)
-    layer_gap_m: Range = setting(Range(0.8, 3.5), "distance between neighbouring partitions", 0.2, 50.0)
-    display_cases: IntRange = setting(IntRange(0, 2), "glass display cases on plinths", 0, 20)
-    case_width_m: Range = setting(Range(0.6, 1.6), "display case width", 0.1, 10.0)
-    case_depth_m: Range = setting(Range(0.4, 0.8), "display case depth", 0.1, 10.0)
-    case_height_m: Range = setting(Range(0.4, 1.0), "height of a case's glass", 0.1, 5.0)
-    plinth_height_m: Range = setting(Range(0.6, 1.0), "height of a case's plinth", 0.05, 3.0)
-    case_thickness_m: Range = setting(Range(0.006, 0.012), "glass thickness of a case (closed slabs)",
-                                   0.0, 0.05)
-
-
-@dataclass(frozen=True)
-class SkylightConfig:
-    """Horizontal or shallow-pitched glass above the camera: skylights, glass ceilings, lanterns."""
-
-    kind: Choice = setting(
-        Choice.of(grid=0.4, glass_ceiling=0.3, lantern=0.3),
-        "grid: separate skylight openings in the ceiling; glass_ceiling: most of the ceiling glazed; "
-        "lantern: a pitched two-slope roof light over one opening",
-        options=("grid", "glass_ceiling", "lantern"))
-    openings: IntRange = setting(IntRange(1, 4), "skylight openings of a grid", 1, 50)
-    opening_size_m: Range = setting(Range(1.0, 3.0), "side of a skylight opening", 0.3, 50.0)
-    well_depth_m: Range = setting(Range(0.1, 0.6), "depth of the shaft between ceiling and glass", 0.0, 5.0)
-    panes_per_side: IntRange = setting(IntRange(1, 3), "panes along each side of an opening", 1, 20)
-    lantern_pitch_deg: Range = setting(Range(5.0, 30.0), "slope of a lantern's glass", 1.0, 60.0)
-
-
-@dataclass(frozen=True)
 class SensorConfig:
-    """Camera effects on the RGB only (synthglass.sensor), in a camera's order: vignetting and blur
+    """Camera effects on the RGB only (synthglass.render.sensor), in a camera's order: vignetting and blur
     (lens), shot and read noise (sensor, fractions of full scale: linear 1.0 = white), white
     balance; then 8-bit sRGB and JPEG. Each effect has a switch; all off = the clean render."""
 
@@ -579,7 +448,7 @@ class SensorConfig:
     vignetting_strength: Range = setting(
         Range(0.05, 0.3), "fraction of light lost in the farthest image corner", 0.0, 1.0)
     blur: bool = setting(True, "Gaussian lens blur (defocus, lens softness)")
-    blur_probability: float = _probability(0.3, "a sample is blurred")
+    blur_probability: float = probability(0.3, "a sample is blurred")
     blur_sigma_px: Range = setting(
         Range(0.3, 1.0), "blur standard deviation in pixels of the rendered image", 0.0, 20.0)
     noise: bool = setting(True, "shot and read noise on the linear image")
@@ -593,7 +462,7 @@ class SensorConfig:
     gain_green: Range = setting(Range(1.0, 1.0), "gain of the green channel", 0.1, 10.0)
     gain_blue: Range = setting(Range(0.92, 1.08), "gain of the blue channel", 0.1, 10.0)
     jpeg: bool = setting(True, "JPEG compression artefacts (encode and decode with Pillow)")
-    jpeg_probability: float = _probability(0.3, "a sample is JPEG-compressed")
+    jpeg_probability: float = probability(0.3, "a sample is JPEG-compressed")
     jpeg_quality: IntRange = setting(IntRange(75, 95), "JPEG quality", 1, 100)
 
 
@@ -608,11 +477,19 @@ class MixMember:
 
 @dataclass(frozen=True)
 class FamilyConfig:
-    """A scene family: a builder and the distributions it samples from."""
+    """A scene family: a builder and the distributions it samples from.
+
+    Every builder reads the header and the common sections; this class is the room family's own
+    config (`room` is its layout section). Another family's config is a subclass that adds its
+    layout sections as fields and says which layout sections it reads (`sections`) and where
+    its ceilings are (`lowest_ceilings`). A mix is this class with `builder: mix` and `mix`
+    entries (its sections unused)."""
+
+    # The layout sections the builder reads besides COMMON_SECTIONS.
+    sections: ClassVar[tuple[str, ...]] = ("room",)
 
     family: str = setting("default", "name of the family (recorded in every sample's meta.json)")
-    builder: str = setting("room", "builder function that turns this config into scenes",
-                        options=BUILDER_NAMES + ("mix",))
+    builder: str = setting("room", "builder function that turns this config into scenes")
     description: str = setting("", "free text")
     camera: CameraConfig = section(CameraConfig, "camera placement and intrinsics")
     room: RoomConfig = section(RoomConfig, "room shell")
@@ -623,15 +500,40 @@ class FamilyConfig:
     exterior: ExteriorConfig = section(ExteriorConfig, "scenery behind outer glass")
     sensor: SensorConfig = section(SensorConfig, "camera effects on the RGB (labels untouched)")
     randomize: RandomizeConfig = section(RandomizeConfig, "ablation knobs: switch one randomisation off")
-    corridor: CorridorConfig = section(CorridorConfig, "layout of builder corridor")
-    shopfront: ShopfrontConfig = section(ShopfrontConfig, "layout of builder shopfront")
-    atrium: AtriumConfig = section(AtriumConfig, "layout of builder atrium")
-    stair: StairConfig = section(StairConfig, "layout of builder stair")
-    curtain_wall: CurtainWallConfig = section(CurtainWallConfig, "layout of builder curtain_wall")
-    meeting_room: MeetingRoomConfig = section(MeetingRoomConfig, "layout of builder meeting_room")
-    layered: LayeredConfig = section(LayeredConfig, "layout of builder layered")
-    skylight: SkylightConfig = section(SkylightConfig, "layout of builder skylight")
     mix: tuple[MixMember, ...] = ()
+
+    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
+        """(key, range, allowance) of each floor-to-ceiling height of the builder: the camera must
+        fit below range.lo - allowance."""
+        return [("room.height_m", self.room.height_m, 0.0)]
+
+
+@dataclass(frozen=True)
+class Family:
+    """A builder a family file may name (`builder: <name>`): the FamilyConfig subclass its files
+    parse into and the function that samples one Scene of such a config from a generator."""
+
+    name: str
+    config: type[FamilyConfig]
+    build: Callable  # (config, np.random.Generator) -> synthglass.scene.types.Scene
+
+
+def families() -> dict[str, Family]:
+    """The registered families by builder name, in the order error messages list them."""
+    # Imported here: the family modules import this one for their config sections.
+    from synthglass.scene.builders import FAMILIES
+
+    return FAMILIES
+
+
+@functools.cache
+def _any_family() -> type:
+    """One dataclass with the fields of every family's config class: the keys a family file or a
+    `--set` may name whatever its builder (a section the builder does not read is refused when
+    the result is parsed, with the same message as in a file)."""
+    subclasses = tuple(dict.fromkeys(f.config for f in families().values() if f.config is not FamilyConfig))
+    return dataclass(frozen=True)(type("AnyFamilyConfig", subclasses, {})) if subclasses else FamilyConfig
+
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 # Keys of the top level that are not sections.
@@ -668,8 +570,8 @@ def _family_from_dict(data, source: str, folder: Path, stack: tuple[Path, ...]) 
     if not isinstance(family, str) or not _NAME.match(family):
         raise ConfigError("family", f"family = {show(family)}: expected a name of letters, digits, _ . -")
     builder = data.get("builder", "room")
-    if builder not in BUILDER_NAMES and builder != "mix":
-        raise ConfigError("builder", f"builder = {show(builder)}: allowed {list(BUILDER_NAMES) + ['mix']}")
+    if builder not in families() and builder != "mix":
+        raise ConfigError("builder", f"builder = {show(builder)}: allowed {list(families()) + ['mix']}")
     if builder == "mix":
         extra = sorted(set(data) - set(_HEADER_KEYS) - {"mix"})
         if extra:
@@ -684,10 +586,12 @@ def _family_from_dict(data, source: str, folder: Path, stack: tuple[Path, ...]) 
     sections = {key: value for key, value in data.items() if key not in ("family", "builder")}
     used = builder_sections(builder)
     for key in sections:
-        if key in _SECTION_NAMES and key not in used:
+        if key in _section_names() and key not in used:
             raise ConfigError(key, f"section {key} is not read by builder {builder} (its sections: "
                                     f"{sorted(used)})")
-    config = parse_dataclass(FamilyConfig, sections)
+    # Every family's keys count as known, so that an unknown key is named against all of them.
+    known = [f.name for f in dataclasses.fields(_any_family())]
+    config = parse_dataclass(families()[builder].config, sections, known=known)
     config = dataclasses.replace(config, family=family, builder=builder)
     _check_consistency(config)
     return config
@@ -726,28 +630,11 @@ def _parse_mix(entries, source: str, folder: Path, stack: tuple[Path, ...]) -> t
     return tuple(members)
 
 
-def _lowest_ceilings(config: FamilyConfig) -> list[tuple[str, Range, float]]:
-    """(key, range, allowance) of each floor-to-ceiling height of the builder: the camera must fit
-    below range.lo - allowance."""
-    if config.builder == "corridor":
-        return [("corridor.height_m", config.corridor.height_m, 0.0)]
-    if config.builder == "shopfront":
-        return [("shopfront.shop_height_m", config.shopfront.shop_height_m, 0.0)]
-    if config.builder == "atrium":
-        return [("atrium.level_height_m", config.atrium.level_height_m, config.atrium.slab_thickness_m.hi)]
-    if config.builder == "stair":
-        return [("stair.upper_height_m", config.stair.upper_height_m, 0.0),
-                ("stair.rise_m", config.stair.rise_m, 0.5)]
-    if config.builder == "curtain_wall":
-        return [("curtain_wall.height_m", config.curtain_wall.height_m, 0.0)]
-    return [("room.height_m", config.room.height_m, 0.0)]
-
-
 def _check_consistency(config: FamilyConfig) -> None:
     """Checks that involve several fields (each message still names one key)."""
     camera = config.camera
     top = max(camera.height_handheld_m.hi, camera.height_robot_m.hi)
-    for key, ceiling, allowance in _lowest_ceilings(config):
+    for key, ceiling, allowance in config.lowest_ceilings():
         if ceiling.lo - allowance < top + 0.3:
             extra = f" plus {allowance} m of slab" if allowance else ""
             raise ConfigError(
@@ -762,7 +649,7 @@ def _load(path: Path, stack: tuple[Path, ...], overrides=()) -> FamilyConfig:
         raise UserError(f"{path}: mix includes itself")
     data = load_yaml(path, f"{path}: no such scene family file")
     stack = stack + (resolved,)
-    return apply_overrides(data, FamilyConfig, overrides,
+    return apply_overrides(data, _any_family(), overrides,
                            lambda data, shown: _checked(data, shown, path.parent, stack), str(path))
 
 
@@ -777,8 +664,8 @@ def family_with_changes(config: FamilyConfig, changes: dict, origin: str) -> Fam
     overrides: a mapping below a section changes that section's keys, any other value (a range, a
     choice map) replaces the field. Raises UserError naming `origin` and the key."""
     data = config_to_dict(config)
-    for path, value in dotted_overrides(FamilyConfig, changes):
-        apply_override(data, FamilyConfig, path, value, origin)
+    for path, value in dotted_overrides(_any_family(), changes):
+        apply_override(data, _any_family(), path, value, origin)
     return config_from_dict(data, origin)
 
 
@@ -798,8 +685,8 @@ def config_to_dict(config: FamilyConfig) -> dict:
         }
     data = to_plain(config)
     del data["mix"]
-    for name in _SECTION_NAMES:  # a builder's file holds only the sections it reads
-        if name not in builder_sections(config.builder):
+    for name in _section_names():  # a builder's file holds only the sections it reads
+        if name in data and name not in builder_sections(config.builder):
             del data[name]
     return data
 
@@ -811,29 +698,32 @@ def documented_yaml(config: FamilyConfig, header: str = "") -> str:
     if config.builder == "mix":
         lines = [f"# {line}".rstrip() for line in header.splitlines()]
         return "\n".join(lines + [yaml.safe_dump(data, sort_keys=False)])
-    return typed_config.documented_yaml(FamilyConfig, data, header)
+    return typed_config.documented_yaml(type(config), data, header)
 
 
 def field_docs(builder: str | None = None) -> dict[str, str]:
     """{key path: docstring} of every field, for documentation and `--help` texts; with `builder`,
     of the header and the sections that builder reads only."""
     def skip(name: str) -> bool:
-        return name == "mix" or (builder is not None and name in _SECTION_NAMES
+        return name == "mix" or (builder is not None and name in _section_names()
                                  and name not in builder_sections(builder))
 
-    return typed_config.field_docs(FamilyConfig, skip=skip)
+    family = families().get(builder)
+    return typed_config.field_docs(family.config if family else _any_family(), skip=skip)
 
 
 # ----------------------------------------------------------------------------- sections and knobs
 
-# Every section of FamilyConfig (a field holding a section dataclass).
-_SECTION_NAMES = tuple(dict.fromkeys(
-    COMMON_SECTIONS + tuple(name for names in BUILDER_SECTIONS.values() for name in names)))
+def _section_names() -> tuple[str, ...]:
+    """Every section of every family's config (a field holding a section dataclass)."""
+    return COMMON_SECTIONS + tuple(dict.fromkeys(
+        name for family in families().values() for name in family.config.sections))
 
 
 def builder_sections(builder: str) -> tuple[str, ...]:
     """The sections a builder reads (a family file of that builder may give only these)."""
-    return COMMON_SECTIONS + BUILDER_SECTIONS.get(builder, ())
+    family = families().get(builder)
+    return COMMON_SECTIONS + (family.config.sections if family else ())
 
 
 # Randomisation knobs for ablations: the `randomize` switches, then the sensor effects.

@@ -9,7 +9,6 @@ import pytest
 import yaml
 
 from synthglass.family_config import (
-    BUILDER_NAMES,
     KNOBS,
     Choice,
     FamilyConfig,
@@ -26,7 +25,6 @@ from synthglass.family_config import (
 )
 from synthglass.errors import UserError
 from synthglass.identity import config_digest
-from synthglass.scene import BUILDERS
 
 SCENES = Path(__file__).resolve().parents[1] / "synthglass" / "scenes"
 DEFAULT = SCENES / "default.yaml"
@@ -67,10 +65,6 @@ def test_default_file_lists_every_field_with_a_docstring():
     docs = field_docs(builder="room")
     assert set(docs) == listed
     assert all(doc.strip() for doc in docs.values())
-
-
-def test_builder_names_match_the_registry():
-    assert set(BUILDER_NAMES) == set(BUILDERS)
 
 
 def test_resolved_config_round_trips_through_yaml(tmp_path):

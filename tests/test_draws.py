@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from synthglass.scene.draws import weighted_index
+from synthglass.family_config import weighted_index
 
 
 @pytest.mark.parametrize("seed", range(200))

@@ -14,7 +14,7 @@ from synthglass.family_config import KNOBS, Choice, IntRange, Range, load_family
 from synthglass.labels.compute import compute_labels
 from synthglass.labels.raycast import RectSet, cast_pixel_rays
 from synthglass.render.sensor import sensor_active
-from synthglass.scene import AreaLight, SkyLight, SunLight, build_scene, sample_rng
+from synthglass.scene import AreaLight, SkyLight, SunLight, build_scene, scene_rng
 from synthglass.scene.materials import NEUTRAL_GREYS
 from tests.test_scene import coplanar_overlaps, flatten, same
 
@@ -31,7 +31,7 @@ def configs():
 
 @pytest.fixture(scope="module")
 def scenes(configs):
-    return {name: [build_scene(configs[name], sample_rng(21, i)) for i in SEEDS] for name in FAMILIES}
+    return {name: [build_scene(configs[name], scene_rng(21, i)) for i in SEEDS] for name in FAMILIES}
 
 
 def world_plane(pane) -> tuple[np.ndarray, float]:
@@ -69,7 +69,7 @@ def test_family_builds_deterministically_with_glass_in_view(configs, scenes, nam
         assert np.isfinite(scene.exposure_ev) and -12 <= scene.exposure_ev <= 12
         assert not scene.info["camera_fallback"]
     assert coplanar_overlaps(scenes[name][0]) == []
-    again = list(flatten(build_scene(configs[name], sample_rng(21, 0))))
+    again = list(flatten(build_scene(configs[name], scene_rng(21, 0))))
     first = list(flatten(scenes[name][0]))
     assert [path for path, _ in again] == [path for path, _ in first]
     assert all(same(a, b) for (_, a), (_, b) in zip(first, again))
@@ -108,7 +108,7 @@ def visible_planes(scene, width=WIDTH, height=HEIGHT) -> int:
 
 def test_the_mix_shows_one_to_many_planes_per_image():
     mix = load_family(SCENES / "mix.yaml")
-    counts = [visible_planes(build_scene(mix, sample_rng(11, i))) for i in range(30)]
+    counts = [visible_planes(build_scene(mix, scene_rng(11, i))) for i in range(30)]
     # The real dataset: 1 to 10 planes per image; single-plane views must not dominate.
     assert min(counts) >= 1
     assert counts.count(1) <= 0.5 * len(counts)
@@ -121,7 +121,7 @@ def test_multi_plane_views_show_the_planes_they_demand(configs):
     demanding = dataclasses.replace(config, camera=camera)
     demanded = 0
     for index in range(6):
-        scene = build_scene(demanding, sample_rng(21, index))
+        scene = build_scene(demanding, scene_rng(21, index))
         wanted, seen = scene.info["camera_planes_wanted"], scene.info["camera_planes_seen"]
         assert 1 <= wanted <= 3 and (scene.info["camera_fallback"] or seen >= wanted)
         if wanted >= 2:
@@ -132,7 +132,7 @@ def test_multi_plane_views_show_the_planes_they_demand(configs):
     single = dataclasses.replace(configs["default"], camera=camera,
                                  panes=dataclasses.replace(configs["default"].panes, count=IntRange(1, 1)))
     for index in range(3):
-        assert build_scene(single, sample_rng(21, index)).info["camera_planes_wanted"] == 1
+        assert build_scene(single, scene_rng(21, index)).info["camera_planes_wanted"] == 1
 
 
 def test_planes_demanded_fall_from_the_wanted_count_to_two_then_one():
@@ -188,7 +188,7 @@ def test_skylights_are_horizontal_or_shallow_and_give_the_pole_case(configs, sce
                                camera=level, panes=dataclasses.replace(config.panes, count=IntRange(1, 1)))
     poles = []
     for index in range(6):
-        scene = build_scene(flat, sample_rng(4, index))
+        scene = build_scene(flat, scene_rng(4, index))
         if scene.info["camera_fallback"]:  # the fallback looks straight at the glass, not level
             continue
         labels = compute_labels(scene, WIDTH, HEIGHT)
@@ -209,7 +209,7 @@ def test_stair_balustrades_lean_outwards(configs, scenes):
 def test_atrium_balustrades_above_one_edge_share_a_plane(configs):
     checked = 0
     for index in range(12):
-        scene = build_scene(configs["atrium"], sample_rng(8, index))
+        scene = build_scene(configs["atrium"], scene_rng(8, index))
         if scene.info["levels"] < 3:
             continue
         planes = {}
@@ -244,7 +244,7 @@ def test_corridor_niches_stand_back_from_the_wall_line_on_their_own_planes(confi
     spec = dataclasses.replace(config.corridor, setback_probability=1.0)
     config = dataclasses.replace(config, corridor=spec)
     for index in range(3):
-        scene = build_scene(config, sample_rng(21, index))
+        scene = build_scene(config, scene_rng(21, index))
         width = scene.info["corridor_size_m"][0]
         fronts = [p for p in scene.panes if p.kind in ("partition", "door") and abs(p.rect.normal[0]) > 0.99]
         assert fronts
@@ -263,7 +263,7 @@ def test_corridor_niches_stand_back_from_the_wall_line_on_their_own_planes(confi
 
 def test_shopfront_cameras_stand_outside_and_inside(configs):
     config = configs["shopfront"]
-    environments = {build_scene(config, sample_rng(9, i)).environment for i in range(8)}
+    environments = {build_scene(config, scene_rng(9, i)).environment for i in range(8)}
     assert environments == {"indoor", "outdoor"}
 
 
@@ -275,7 +275,7 @@ def test_every_knob_off_removes_its_effect(configs, scenes, name):
     config, reference = configs[name], scenes[name][0]
     for knob in KNOBS:
         off = with_knob_off(config, knob)
-        scene = build_scene(off, sample_rng(21, 0))
+        scene = build_scene(off, scene_rng(21, 0))
         if knob == "materials":
             greys = {value for value in NEUTRAL_GREYS.values()}
             assert all(s.material.texture is None for s in scene.surfaces)
@@ -308,7 +308,7 @@ def test_camera_knob_off_fixes_the_pose_at_the_ranges_midpoints(configs):
     camera = config.camera
     poses = set()
     for index in range(6):
-        info = build_scene(off, sample_rng(3, index)).info
+        info = build_scene(off, scene_rng(3, index)).info
         if info["camera_fallback"]:
             continue
         assert info["camera_height_mode"] == "handheld"
@@ -326,7 +326,7 @@ def test_lighting_knob_off_gives_one_lighting_for_every_scene(configs):
     off = with_knob_off(configs["office"], "lighting")
     suns, skies = set(), set()
     for index in range(4):
-        scene = build_scene(off, sample_rng(5, index))
+        scene = build_scene(off, scene_rng(5, index))
         sun = next(light for light in scene.lights if isinstance(light, SunLight))
         suns.add(tuple(np.round(sun.direction, 12)) + tuple(np.round(sun.irradiance, 12)))
         skies.add(next(light for light in scene.lights if isinstance(light, SkyLight)).radiance)
@@ -343,7 +343,7 @@ def test_frosted_bands_and_stickers_are_labelled_as_conventions_say(configs):
     config = dataclasses.replace(config, panes=panes)
     decal_pixels = 0
     for index in range(4):
-        scene = build_scene(config, sample_rng(2, index))
+        scene = build_scene(config, scene_rng(2, index))
         labels = compute_labels(scene, 160, 128)
         plane_of = {entry["id"]: entry["plane_id"] for entry in labels.planes}
         frosted = [p for p in scene.panes if p.glass.roughness >= panes.frosted_roughness.lo]

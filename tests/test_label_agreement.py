@@ -21,7 +21,7 @@ from synthglass import resources
 from synthglass.family_config import load_family
 from synthglass.labels import agreement as label_agreement
 from synthglass.labels.compute import compute_labels
-from synthglass.scene import build_scene, sample_rng
+from synthglass.scene import build_scene, scene_rng
 
 FAMILIES = [name for name in resources.names(resources.SCENES) if name != "mix"]
 SEEDS = range(5)
@@ -57,7 +57,7 @@ def test_labels_follow_mitsubas_first_hits(family, hits):
     config = load_family(resources.scene_file(family))
     band_pixels = glass_pixels = 0
     for seed in SEEDS:
-        scene = build_scene(config, sample_rng(seed, 0))
+        scene = build_scene(config, scene_rng(seed, 0))
         labels = compute_labels(scene, WIDTH, HEIGHT)
         found = hits(scene, WIDTH, HEIGHT)
         agreement = label_agreement.compare(scene, labels.instances, labels.glass_depth, found)
@@ -74,7 +74,7 @@ def test_labels_follow_mitsubas_first_hits(family, hits):
 def test_display_case_top_slab_is_glass_where_mitsuba_sees_it(hits):
     """Issue 13's case: run seed 11, sample 2 (layered, a display case) at 160x128, where the
     case's 12 mm top slab, seen from about its own height, showed as background."""
-    scene = build_scene(load_family(resources.scene_file("mix")), sample_rng(11, 2))
+    scene = build_scene(load_family(resources.scene_file("mix")), scene_rng(11, 2))
     assert scene.info["builder"] == "layered"
     labels = compute_labels(scene, 160, 128)
     found = hits(scene, 160, 128)

@@ -17,7 +17,7 @@ from synthglass.scene import (
     SkyLight,
     SunLight,
     build_scene,
-    sample_rng,
+    scene_rng,
 )
 from synthglass.labels.compute import compute_labels
 from synthglass.scene.room import split_wall
@@ -34,7 +34,7 @@ def config():
 
 @pytest.fixture(scope="module")
 def scenes(config):
-    return [build_scene(config, sample_rng(7, index)) for index in SEEDS]
+    return [build_scene(config, scene_rng(7, index)) for index in SEEDS]
 
 
 def flatten(value, path="scene"):
@@ -159,26 +159,26 @@ def coplanar_overlaps(scene, tolerance=1e-7):
 # ----------------------------------------------------------------------------- seeds
 
 
-def test_sample_rng_is_the_seed_sequence_of_run_seed_and_index():
+def test_scene_rng_is_the_seed_sequence_of_run_seed_and_index():
     expected = np.random.default_rng(np.random.SeedSequence([3, 11])).random(4)
-    assert np.array_equal(sample_rng(3, 11).random(4), expected)
-    assert not np.array_equal(sample_rng(3, 12).random(4), expected)
+    assert np.array_equal(scene_rng(3, 11).random(4), expected)
+    assert not np.array_equal(scene_rng(3, 12).random(4), expected)
     with pytest.raises(UserError, match="seed"):
-        sample_rng(-1, 0)
+        scene_rng(-1, 0)
     with pytest.raises(ValueError):
-        sample_rng(0, -1)
+        scene_rng(0, -1)
 
 
 def test_same_seed_gives_an_identical_scene_and_other_seeds_differ(config):
-    first = list(flatten(build_scene(config, sample_rng(5, 9))))
-    second = list(flatten(build_scene(config, sample_rng(5, 9))))
+    first = list(flatten(build_scene(config, scene_rng(5, 9))))
+    second = list(flatten(build_scene(config, scene_rng(5, 9))))
     assert [path for path, _ in first] == [path for path, _ in second]
     mismatched = [path for (path, a), (_, b) in zip(first, second) if not same(a, b)]
     assert mismatched == []
-    other = list(flatten(build_scene(config, sample_rng(5, 10))))
+    other = list(flatten(build_scene(config, scene_rng(5, 10))))
     assert [p for p, _ in other] != [p for p, _ in first] or any(
         not same(a, b) for (_, a), (_, b) in zip(first, other))
-    origins = {tuple(build_scene(config, sample_rng(5, i)).camera.origin) for i in range(5)}
+    origins = {tuple(build_scene(config, scene_rng(5, i)).camera.origin) for i in range(5)}
     assert len(origins) == 5
 
 
@@ -327,7 +327,7 @@ def test_switches_turn_parts_off(config):
         exterior=dataclasses.replace(config.exterior, enabled=False),
     )
     for index in range(5):
-        scene = build_scene(off, sample_rng(1, index))
+        scene = build_scene(off, scene_rng(1, index))
         assert all(s.material.texture is None for s in scene.surfaces)
         assert not any(s.category in ("furniture", "exterior") for s in scene.surfaces)
 
@@ -336,7 +336,7 @@ def test_close_range_cameras_still_see_glass(config):
     camera = dataclasses.replace(config.camera, distance_to_glass_m=Range(0.07, 0.3))
     near = dataclasses.replace(config, camera=camera)
     for index in range(10):
-        scene = build_scene(near, sample_rng(2, index))
+        scene = build_scene(near, scene_rng(2, index))
         assert pane_hits(scene).mean() > 0.01
         if not scene.info["camera_fallback"]:
             assert 0.07 <= scene.info["distance_to_glass_m"] <= 0.3
@@ -361,10 +361,10 @@ def test_mix_draws_members_by_weight(tmp_path):
     mix.write_text(f"family: blend\nbuilder: mix\nmix:\n  - {{file: small.yaml, weight: 3}}\n"
                    f"  - {{file: {DEFAULT}, weight: 1}}\n")
     config = load_family(mix)
-    families = [build_scene(config, sample_rng(0, i)).family for i in range(24)]
+    families = [build_scene(config, scene_rng(0, i)).family for i in range(24)]
     assert set(families) == {"small", "default"}
     assert families.count("small") > families.count("default")
-    again = [build_scene(config, sample_rng(0, i)).family for i in range(24)]
+    again = [build_scene(config, scene_rng(0, i)).family for i in range(24)]
     assert again == families
 
 
@@ -403,7 +403,7 @@ def test_fallback_view_when_no_draw_is_accepted(config):
     impossible = dataclasses.replace(config, camera=camera)
     fallbacks = 0
     for index in range(8):
-        scene = build_scene(impossible, sample_rng(4, index))
+        scene = build_scene(impossible, scene_rng(4, index))
         if not scene.info["camera_fallback"]:
             # Not quite impossible: a camera right behind a partition sees nothing but glass.
             assert (compute_labels(scene, WIDTH, HEIGHT).instances > 0).all()
@@ -443,11 +443,30 @@ def test_image_fraction_agrees_with_counting_pixel_rays(scenes):
             assert abs(counted - clipped) <= (width + height) / (width * height), (counted, clipped)
 
 
+def segment_hits_box(start, end, box: Box) -> bool:
+    """Whether the segment start->end passes through `box`: the slab test, one axis at a time."""
+    local_start = box.rotation.T @ (np.asarray(start, dtype=np.float64) - box.center)
+    local_dir = box.rotation.T @ (np.asarray(end, dtype=np.float64) - np.asarray(start, dtype=np.float64))
+    t_min, t_max = 0.0, 1.0
+    for axis in range(3):
+        if abs(local_dir[axis]) < 1e-15:
+            if abs(local_start[axis]) > box.half_extents[axis]:
+                return False
+            continue
+        t0 = (-box.half_extents[axis] - local_start[axis]) / local_dir[axis]
+        t1 = (box.half_extents[axis] - local_start[axis]) / local_dir[axis]
+        t_min = max(t_min, min(t0, t1))
+        t_max = min(t_max, max(t0, t1))
+        if t_min > t_max:
+            return False
+    return True
+
+
 def test_vectorised_visibility_helpers_agree_with_the_scalar_ones(scenes):
-    """BoxArray and the builders' batched rect sets (their fast paths) against sampling's per-box
-    tests and the labels' rect sets."""
+    """BoxArray and the builders' batched rect sets (their fast paths) against a per-box slab test,
+    sampling's per-box point test and the labels' rect sets."""
     from synthglass.labels.raycast import RectSet, intersect_rays
-    from synthglass.scene.sampling import BoxArray, point_in_box, segment_hits_box
+    from synthglass.scene.sampling import BoxArray, point_in_box
     from synthglass.scene.visibility import nearest_hits
 
     rng = np.random.default_rng(0)

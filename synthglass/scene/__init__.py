@@ -1,4 +1,5 @@
-"""Scenes as data: dataclasses (`types`) and the builders that sample them from a family config."""
+"""Scenes as data: dataclasses (`types`) and the builders that sample them from a family config
+(one module per family, registered in `builders.FAMILIES`), each from a sample's `scene_rng`."""
 
 from synthglass.scene.types import (
     AreaLight,
@@ -21,7 +22,7 @@ __all__ = [
     "Rect", "Scene", "SkyLight", "SunLight", "Surface",
 ]
 
-from synthglass.scene.builders import BUILDERS, build_scene  # noqa: E402
-from synthglass.scene.sampling import sample_rng  # noqa: E402
+from synthglass.scene.builders import FAMILIES, build_scene, build_scene_and_config  # noqa: E402
+from synthglass.seeds import scene_rng  # noqa: E402
 
-__all__ += ["BUILDERS", "build_scene", "sample_rng"]
+__all__ += ["FAMILIES", "build_scene", "build_scene_and_config", "scene_rng"]

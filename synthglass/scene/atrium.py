@@ -10,16 +10,51 @@ ground floor or on a walkway, often looking up or across the void.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import FamilyConfig
+from synthglass.family_config import Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import GlassElement, Wall, WallSlots, room_walls, split_wall, window_band
 from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli
 from synthglass.scene.site import Site, finish_scene, room_shell, start_scene
-from synthglass.scene.skylight import ceiling_glazing, ceiling_pieces
+from synthglass.scene.skylight import SkylightConfig, ceiling_glazing, ceiling_pieces
 from synthglass.scene.types import Box, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class AtriumConfig:
+    """A library or atrium hall: levels of walkways around a central void, glass balustrades."""
+
+    levels: IntRange = setting(IntRange(2, 4), "storeys, the ground floor included", 2, 20)
+    level_height_m: Range = setting(Range(3.4, 4.5), "floor to floor", 2.5, 20.0)
+    hall_width_m: Range = setting(Range(14.0, 26.0), "hall extent along x", 6.0, 200.0)
+    hall_depth_m: Range = setting(Range(14.0, 26.0), "hall extent along z", 6.0, 200.0)
+    void_fraction: Range = setting(Range(0.35, 0.6), "void size as a fraction of the hall's width and depth",
+                                0.1, 0.9)
+    slab_thickness_m: Range = setting(Range(0.25, 0.4), "thickness of the walkway slabs", 0.05, 2.0)
+    balustrade_height_m: Range = setting(Range(0.95, 1.15), "height of the glass balustrades", 0.3, 3.0)
+    balustrade_pane_width_m: Range = setting(Range(0.9, 1.6), "width of one balustrade pane", 0.2, 10.0)
+    handrail_probability: float = probability(0.7, "the balustrades carry a handrail on top")
+    roof_glazing_probability: float = probability(0.35, "a glass roof covers the void")
+    window_probability: float = probability(0.5, "the ground floor's outer walls have windows")
+
+
+@dataclass(frozen=True)
+class AtriumFamilyConfig(FamilyConfig):
+    """A family of builder atrium."""
+
+    sections: ClassVar[tuple[str, ...]] = ("atrium",)
+
+    atrium: AtriumConfig = section(AtriumConfig, "layout of builder atrium")
+
+    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
+        return [("atrium.level_height_m", self.atrium.level_height_m, self.atrium.slab_thickness_m.hi)]
+
 
 _X, _Z = np.eye(3)[0], np.eye(3)[2]
 _CHANNEL = 0.1  # height of the base channel the glass stands in
@@ -47,7 +82,7 @@ def balustrade(glazing: Glazing, wall: Wall, pane_width: float, height: float, h
                         False, keepouts=keepouts, floor_y=float(wall.origin[1]))
 
 
-def build_atrium_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_atrium_scene(config: AtriumFamilyConfig, rng: np.random.Generator) -> Scene:
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.atrium
     width, depth = spec.hall_width_m.sample(layout), spec.hall_depth_m.sample(layout)
@@ -98,7 +133,9 @@ def build_atrium_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
     if bernoulli(layout, spec.roof_glazing_probability):
         kind = "lantern" if void_w >= void_d and bernoulli(layout, 0.3) else "grid"
         openings = [(vx0, vx1, vz0, vz1)]
-        roof_elements, roof_rects = ceiling_glazing(glazing, config, layout, kind, openings, height, "roof")
+        # An atrium file has no skylight section: its roof is laid out by the skylight defaults.
+        roof_elements, roof_rects = ceiling_glazing(glazing, SkylightConfig(), config.panes, layout, kind,
+                                                    openings, height, "roof")
         elements += roof_elements
         surfaces += [Surface(f"roof_well{i}", rect, palette.ceiling, "shell") for i,
                      rect in enumerate(roof_rects)]
@@ -124,3 +161,5 @@ def build_atrium_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
                       "ground_below_floor_m": float(-ground_y)})
     return finish_scene(config, streams, palette, glazing, site, "atrium")
 
+
+FAMILY = Family("atrium", AtriumFamilyConfig, build_atrium_scene)

@@ -11,9 +11,12 @@ axis (n_z close to 0) and runs far (large depths).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import FamilyConfig
+from synthglass.family_config import Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import (
     GlassElement, Wall, WallSlots, door_leaves, glazed_wall, split_wall, window_band,
@@ -21,6 +24,40 @@ from synthglass.scene.room import (
 from synthglass.scene.sampling import Area, bernoulli
 from synthglass.scene.site import Site, finish_scene, start_scene
 from synthglass.scene.types import Rect, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class CorridorConfig:
+    """A corridor along +z with rooms behind glass partitions on one or both sides."""
+
+    length_m: Range = setting(Range(10.0, 35.0), "corridor length", 4.0, 200.0)
+    width_m: Range = setting(Range(1.8, 3.2), "corridor width", 1.0, 20.0)
+    height_m: Range = setting(Range(2.6, 3.2), "floor to ceiling", 2.0, 20.0)
+    glazed_sides: IntRange = setting(IntRange(1, 2), "sides of the corridor with glazed rooms", 1, 2)
+    room_depth_m: Range = setting(Range(3.0, 5.5), "depth of a room behind the corridor wall", 1.5, 50.0)
+    bay_width_m: Range = setting(Range(2.5, 5.0), "width of one room along the corridor", 1.5, 50.0)
+    glazed_bay_probability: float = probability(0.8, "a room's corridor wall is glazed")
+    setback_probability: float = probability(
+        0.0, "a glazed room front stands back from the corridor's wall line (a niche: its own plane, "
+        "parallel to its neighbours')")
+    setback_m: Range = setting(Range(0.15, 0.6), "how far a set-back room front stands behind the wall line",
+                            0.01, 5.0)
+    end_doors_probability: float = probability(0.6, "glass doors close the corridor's far end")
+    window_probability: float = probability(0.5, "a room has a window in its outer wall")
+
+
+@dataclass(frozen=True)
+class CorridorFamilyConfig(FamilyConfig):
+    """A family of builder corridor."""
+
+    sections: ClassVar[tuple[str, ...]] = ("corridor",)
+
+    corridor: CorridorConfig = section(CorridorConfig, "layout of builder corridor")
+
+    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
+        return [("corridor.height_m", self.corridor.height_m, 0.0)]
+
 
 _X, _Y, _Z = np.eye(3)
 
@@ -39,7 +76,7 @@ def _bays(rng: np.random.Generator, length: float, width_range) -> list[tuple[fl
     return bays
 
 
-def build_corridor_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_corridor_scene(config: CorridorFamilyConfig, rng: np.random.Generator) -> Scene:
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.corridor
     length, width = spec.length_m.sample(layout), spec.width_m.sample(layout)
@@ -144,3 +181,6 @@ def build_corridor_scene(config: FamilyConfig, rng: np.random.Generator) -> Scen
                 info={"corridor_size_m": [float(width), float(length), float(height)],
                       "glazed_sides": len(sides), "ground_below_floor_m": float(-ground_y)})
     return finish_scene(config, streams, palette, glazing, site, "corridor")
+
+
+FAMILY = Family("corridor", CorridorFamilyConfig, build_corridor_scene)

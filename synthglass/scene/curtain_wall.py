@@ -11,14 +11,48 @@ the room or outside in front of the facade; a solid facade continues above the r
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import FamilyConfig
+from synthglass.family_config import Choice, Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import GlassElement, Wall
 from synthglass.scene.sampling import CLEARANCE, UP, Area
 from synthglass.scene.site import Site, finish_scene, start_scene
 from synthglass.scene.types import Box, Rect, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class CurtainWallConfig:
+    """A room behind a curtain wall of vertical facets turned by small angles (multi-angle glass)."""
+
+    facets: IntRange = setting(IntRange(3, 9), "facets side by side", 2, 60)
+    facet_width_m: Range = setting(Range(1.2, 2.4), "width of one facet", 0.3, 20.0)
+    facet_angle_deg: Range = setting(Range(2.0, 15.0), "angle between neighbouring facets", 0.5, 45.0)
+    layout: Choice = setting(Choice.of(arc=0.6, zigzag=0.4),
+                          "arc: every joint turns the same way; zigzag: joints alternate",
+                          options=("arc", "zigzag"))
+    rows: IntRange = setting(IntRange(1, 3), "panes above each other in a facet (coplanar)", 1, 20)
+    room_depth_m: Range = setting(Range(6.0, 14.0), "depth of the room behind the wall", 2.0, 200.0)
+    height_m: Range = setting(Range(3.0, 5.5), "floor to ceiling", 2.0, 50.0)
+    camera_outside_probability: float = probability(
+        0.35, "the camera stands outside, in front of the facade (else in the room)")
+
+
+@dataclass(frozen=True)
+class CurtainWallFamilyConfig(FamilyConfig):
+    """A family of builder curtain_wall."""
+
+    sections: ClassVar[tuple[str, ...]] = ("curtain_wall",)
+
+    curtain_wall: CurtainWallConfig = section(CurtainWallConfig, "layout of builder curtain_wall")
+
+    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
+        return [("curtain_wall.height_m", self.curtain_wall.height_m, 0.0)]
+
 
 _X, _Y, _Z = np.eye(3)
 # Total turn of an arc, so that its bulge stays moderate.
@@ -32,7 +66,7 @@ def facet_headings(layout: str, count: int, angle: float) -> np.ndarray:
     return 0.5 * angle * np.where(np.arange(count) % 2 == 0, -1.0, 1.0)
 
 
-def build_curtain_wall_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_curtain_wall_scene(config: CurtainWallFamilyConfig, rng: np.random.Generator) -> Scene:
     streams, palette, glazing = start_scene(config, rng)
     layout_rng, spec, panes_config = streams.layout, config.curtain_wall, config.panes
     layout = spec.layout.sample(layout_rng)
@@ -133,3 +167,6 @@ def build_curtain_wall_scene(config: FamilyConfig, rng: np.random.Generator) -> 
                 info={"facets": count, "facet_angle_deg": float(np.degrees(angle)), "facet_layout": layout,
                       "room_size_m": [width, depth, float(height)], "ground_below_floor_m": float(-ground_y)})
     return finish_scene(config, streams, palette, glazing, site, "curtain_wall")
+
+
+FAMILY = Family("curtain_wall", CurtainWallFamilyConfig, build_curtain_wall_scene)

@@ -8,9 +8,12 @@ the room's ceiling or has its own solid ceiling with its own lamp.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import Choice, FamilyConfig, MeetingRoomConfig
+from synthglass.family_config import Choice, Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.materials import Palette
@@ -20,6 +23,30 @@ from synthglass.scene.room import (
 from synthglass.scene.sampling import CLEARANCE, aabb_box, bernoulli
 from synthglass.scene.site import finish_scene, room_shell, room_site, start_scene
 from synthglass.scene.types import Box, Rect, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class MeetingRoomConfig:
+    """Glass boxes (meeting rooms) standing in an open-plan room: perpendicular glass walls."""
+
+    boxes: IntRange = setting(IntRange(1, 2), "glass boxes in the room", 1, 10)
+    box_width_m: Range = setting(Range(2.5, 5.0), "box extent along x", 1.0, 50.0)
+    box_depth_m: Range = setting(Range(2.5, 4.5), "box extent along z", 1.0, 50.0)
+    glass_sides: IntRange = setting(IntRange(2, 4), "glazed sides of a box (the others are solid)", 1, 4)
+    corner_post_probability: float = probability(
+        0.5, "glass sides meet at a corner post (else butt-jointed glass)")
+    own_ceiling_probability: float = probability(
+        0.3, "a box has its own solid ceiling below the room's")
+
+
+@dataclass(frozen=True)
+class MeetingRoomFamilyConfig(FamilyConfig):
+    """A family of builder meeting_room."""
+
+    sections: ClassVar[tuple[str, ...]] = ("room", "meeting_room")
+
+    meeting_room: MeetingRoomConfig = section(MeetingRoomConfig, "layout of builder meeting_room")
 
 
 def glass_box(rng: np.random.Generator, config: FamilyConfig, spec: MeetingRoomConfig, glazing: Glazing,
@@ -71,7 +98,7 @@ def glass_box(rng: np.random.Generator, config: FamilyConfig, spec: MeetingRoomC
     return elements, surfaces, lamps, keepouts, lamp_avoid
 
 
-def build_meeting_room_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_meeting_room_scene(config: MeetingRoomFamilyConfig, rng: np.random.Generator) -> Scene:
     """An open-plan room with one or two glass boxes, windows in its outer walls."""
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.meeting_room
@@ -111,3 +138,6 @@ def build_meeting_room_scene(config: FamilyConfig, rng: np.random.Generator) -> 
     site.blockers += [s.shape for s in surfaces if s.name.startswith("box") and "_wall" in s.name]
     site.info.update(glass_boxes=len(footprints))
     return finish_scene(config, streams, palette, glazing, site, "meeting_room")
+
+
+FAMILY = Family("meeting_room", MeetingRoomFamilyConfig, build_meeting_room_scene)

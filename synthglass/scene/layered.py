@@ -7,9 +7,12 @@ sure of the hard case by accepting only camera views in which enough rays cross 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import Choice, FamilyConfig, LayeredConfig
+from synthglass.family_config import Choice, Family, FamilyConfig, IntRange, Range
 from synthglass.scene.furniture import boxes_overlap
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.materials import Palette
@@ -17,7 +20,33 @@ from synthglass.scene.room import GlassElement, Wall, WallSlots, build_elements,
 from synthglass.scene.sampling import CLEARANCE, yaw_rotation
 from synthglass.scene.site import finish_scene, room_shell, room_site, start_scene
 from synthglass.scene.types import Box, Scene, Surface
+from synthglass.typed_config import section, setting
 from synthglass.scene.visibility import GlassView
+
+
+@dataclass(frozen=True)
+class LayeredConfig:
+    """Glass behind glass: parallel partitions with doors, display cases."""
+
+    layers: IntRange = setting(IntRange(2, 3), "parallel glazed partitions across the room", 0, 6)
+    layer_gap_m: Range = setting(Range(0.8, 3.5), "distance between neighbouring partitions", 0.2, 50.0)
+    display_cases: IntRange = setting(IntRange(0, 2), "glass display cases on plinths", 0, 20)
+    case_width_m: Range = setting(Range(0.6, 1.6), "display case width", 0.1, 10.0)
+    case_depth_m: Range = setting(Range(0.4, 0.8), "display case depth", 0.1, 10.0)
+    case_height_m: Range = setting(Range(0.4, 1.0), "height of a case's glass", 0.1, 5.0)
+    plinth_height_m: Range = setting(Range(0.6, 1.0), "height of a case's plinth", 0.05, 3.0)
+    case_thickness_m: Range = setting(Range(0.006, 0.012), "glass thickness of a case (closed slabs)",
+                                   0.0, 0.05)
+
+
+@dataclass(frozen=True)
+class LayeredFamilyConfig(FamilyConfig):
+    """A family of builder layered."""
+
+    sections: ClassVar[tuple[str, ...]] = ("room", "layered")
+
+    layered: LayeredConfig = section(LayeredConfig, "layout of builder layered")
+
 
 # Least fraction of the camera's view in which a ray crosses two panes.
 MIN_LAYERED_FRACTION = 0.03
@@ -91,7 +120,7 @@ def _accept(view: GlassView) -> bool:
     return view.layered >= MIN_LAYERED_FRACTION
 
 
-def build_layered_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_layered_scene(config: LayeredFamilyConfig, rng: np.random.Generator) -> Scene:
     """A room with parallel glazed partitions and display cases; the camera looks through two."""
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.layered
@@ -152,3 +181,6 @@ def build_layered_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene
         site.accept = _accept
     site.info.update(layers=len(partitions), display_cases=len(volumes))
     return finish_scene(config, streams, palette, glazing, site, "layered")
+
+
+FAMILY = Family("layered", LayeredFamilyConfig, build_layered_scene)

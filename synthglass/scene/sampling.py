@@ -10,9 +10,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from synthglass.scene.types import Box
-# A sample's scene generator, `SeedSequence([run_seed, index])`: the builders' one input of
-# randomness (seeds.py names every per-sample stream).
-from synthglass.seeds import scene_rng as sample_rng  # noqa: F401
 
 UP = np.array([0.0, 1.0, 0.0])
 # Gap left between solids that would otherwise touch with coplanar faces (flicker in path tracing).
@@ -83,26 +80,6 @@ def aabb_box(lo, hi) -> Box:
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     return Box((lo + hi) / 2.0, np.eye(3), (hi - lo) / 2.0)
-
-
-def segment_hits_box(start, end, box: Box, margin: float = 0.0) -> bool:
-    """Whether the segment start->end passes through `box` (grown by `margin`), slab test."""
-    local_start = box.rotation.T @ (np.asarray(start, dtype=np.float64) - box.center)
-    local_dir = box.rotation.T @ (np.asarray(end, dtype=np.float64) - np.asarray(start, dtype=np.float64))
-    half = box.half_extents + margin
-    t_min, t_max = 0.0, 1.0
-    for axis in range(3):
-        if abs(local_dir[axis]) < 1e-15:
-            if abs(local_start[axis]) > half[axis]:
-                return False
-            continue
-        t0 = (-half[axis] - local_start[axis]) / local_dir[axis]
-        t1 = (half[axis] - local_start[axis]) / local_dir[axis]
-        t_min = max(t_min, min(t0, t1))
-        t_max = min(t_max, max(t0, t1))
-        if t_min > t_max:
-            return False
-    return True
 
 
 def point_in_box(point, box: Box, margin: float = 0.0) -> bool:

@@ -11,9 +11,12 @@ behind the facade and two glass side lights at right angles to it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import FamilyConfig
+from synthglass.family_config import Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.exterior import tree
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.materials import Palette
@@ -21,6 +24,41 @@ from synthglass.scene.room import GlassElement, Wall, door_leaves, glazed_grid, 
 from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli
 from synthglass.scene.site import Site, finish_scene, start_scene
 from synthglass.scene.types import Box, Material, Rect, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class ShopfrontConfig:
+    """A shop or cafe front in a street: facade, shop windows, glass door, the shop behind."""
+
+    shop_width_m: Range = setting(Range(5.0, 12.0), "width of the shop front", 2.0, 100.0)
+    shop_depth_m: Range = setting(Range(4.0, 10.0), "depth of the shop behind its front", 2.0, 100.0)
+    shop_height_m: Range = setting(Range(3.0, 4.5), "floor to ceiling inside the shop", 2.0, 20.0)
+    storeys_above: IntRange = setting(IntRange(0, 4), "storeys of facade above the shop", 0, 50)
+    sidewalk_m: Range = setting(Range(2.5, 6.0), "sidewalk width in front of the facade", 1.0, 50.0)
+    street_width_m: Range = setting(Range(8.0, 20.0), "distance from the facade to the buildings opposite",
+                                 3.0, 200.0)
+    window_columns: IntRange = setting(IntRange(1, 4), "shop-window panes beside the door", 1, 20)
+    double_door_probability: float = probability(0.5, "the entrance has two door leaves")
+    transom_probability: float = probability(0.4, "a row of transom lights runs above the shop windows")
+    awning_probability: float = probability(0.3, "an awning (a box) shades the front")
+    recess_probability: float = probability(
+        0.4, "the entrance is recessed: the door stands behind the facade between glass side lights")
+    camera_outside_probability: float = probability(
+        0.65, "the camera stands in the street (else inside the shop, looking out)")
+
+
+@dataclass(frozen=True)
+class ShopfrontFamilyConfig(FamilyConfig):
+    """A family of builder shopfront."""
+
+    sections: ClassVar[tuple[str, ...]] = ("shopfront",)
+
+    shopfront: ShopfrontConfig = section(ShopfrontConfig, "layout of builder shopfront")
+
+    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
+        return [("shopfront.shop_height_m", self.shopfront.shop_height_m, 0.0)]
+
 
 _X, _Y, _Z = np.eye(3)
 _KERB = 0.12
@@ -98,7 +136,7 @@ def _street_furniture(rng: np.random.Generator, palette: Palette, x_range, sidew
     return surfaces, heads, keepouts
 
 
-def build_shopfront_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generator) -> Scene:
     streams, palette, glazing = start_scene(config, rng)
     layout, spec, panes = streams.layout, config.shopfront, config.panes
     shop_width, shop_depth = spec.shop_width_m.sample(layout), spec.shop_depth_m.sample(layout)
@@ -252,3 +290,6 @@ def build_shopfront_scene(config: FamilyConfig, rng: np.random.Generator) -> Sce
                 info={"shop_size_m": [float(shop_width), float(shop_depth), float(shop_height)],
                       "storeys_above": int(storeys), "street_width_m": float(street)})
     return finish_scene(config, streams, palette, glazing, site, "shopfront")
+
+
+FAMILY = Family("shopfront", ShopfrontFamilyConfig, build_shopfront_scene)

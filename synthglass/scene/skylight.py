@@ -8,9 +8,12 @@ slopes meeting at a ridge with stepped gables. `ceiling_glazing` is shared with 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import Choice, FamilyConfig, PanesConfig, SkylightConfig
+from synthglass.family_config import Choice, Family, FamilyConfig, IntRange, PanesConfig, Range
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import (
@@ -19,6 +22,33 @@ from synthglass.scene.room import (
 from synthglass.scene.sampling import CLEARANCE
 from synthglass.scene.site import finish_scene, room_shell, room_site, start_scene
 from synthglass.scene.types import Box, Rect, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class SkylightConfig:
+    """Horizontal or shallow-pitched glass above the camera: skylights, glass ceilings, lanterns."""
+
+    kind: Choice = setting(
+        Choice.of(grid=0.4, glass_ceiling=0.3, lantern=0.3),
+        "grid: separate skylight openings in the ceiling; glass_ceiling: most of the ceiling glazed; "
+        "lantern: a pitched two-slope roof light over one opening",
+        options=("grid", "glass_ceiling", "lantern"))
+    openings: IntRange = setting(IntRange(1, 4), "skylight openings of a grid", 1, 50)
+    opening_size_m: Range = setting(Range(1.0, 3.0), "side of a skylight opening", 0.3, 50.0)
+    well_depth_m: Range = setting(Range(0.1, 0.6), "depth of the shaft between ceiling and glass", 0.0, 5.0)
+    panes_per_side: IntRange = setting(IntRange(1, 3), "panes along each side of an opening", 1, 20)
+    lantern_pitch_deg: Range = setting(Range(5.0, 30.0), "slope of a lantern's glass", 1.0, 60.0)
+
+
+@dataclass(frozen=True)
+class SkylightFamilyConfig(FamilyConfig):
+    """A family of builder skylight."""
+
+    sections: ClassVar[tuple[str, ...]] = ("room", "skylight")
+
+    skylight: SkylightConfig = section(SkylightConfig, "layout of builder skylight")
+
 
 _X, _Y, _Z = np.eye(3)
 
@@ -99,11 +129,10 @@ def lantern(glazing: Glazing, config: PanesConfig, rng: np.random.Generator, ope
     return elements, gables
 
 
-def ceiling_glazing(glazing: Glazing, config: FamilyConfig, rng: np.random.Generator, kind: str,
-                    openings, y: float, name: str) -> tuple[list[GlassElement], list[Rect]]:
-    """Glazing over each opening of a ceiling at y: flat grids on light wells, or one lantern.
-    Returns (elements, well and gable rects)."""
-    spec: SkylightConfig = config.skylight
+def ceiling_glazing(glazing: Glazing, spec: SkylightConfig, panes: PanesConfig, rng: np.random.Generator,
+                    kind: str, openings, y: float, name: str) -> tuple[list[GlassElement], list[Rect]]:
+    """Glazing over each opening of a ceiling at y: flat grids on light wells, or one lantern, laid
+    out by `spec` with the panes of `panes`. Returns (elements, well and gable rects)."""
     elements, rects = [], []
     for number, opening in enumerate(openings):
         glazing.new_element(slab=False)  # sunlit from above: thin sheets (slabs block direct sun)
@@ -112,13 +141,13 @@ def ceiling_glazing(glazing: Glazing, config: FamilyConfig, rng: np.random.Gener
         top = y + max(well, 0.02)
         rects += _well(opening, y, top)
         if kind == "lantern":
-            new, gables = lantern(glazing, config.panes, rng, opening, top,
+            new, gables = lantern(glazing, panes, rng, opening, top,
                                   np.radians(spec.lantern_pitch_deg.sample(rng)),
                                   per_side, f"{name}{number}")
             elements += new
             rects += gables
         else:
-            elements.append(flat_glazing(glazing, config.panes, rng, opening, top, per_side,
+            elements.append(flat_glazing(glazing, panes, rng, opening, top, per_side,
                                          f"{name}{number}"))
     return elements, rects
 
@@ -143,14 +172,14 @@ def _openings(rng: np.random.Generator, spec: SkylightConfig, kind: str, width: 
     return openings or [(width / 2 - 0.6, width / 2 + 0.6, depth / 2 - 0.6, depth / 2 + 0.6)]
 
 
-def build_skylight_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_skylight_scene(config: SkylightFamilyConfig, rng: np.random.Generator) -> Scene:
     """A room whose ceiling has skylights, a glass ceiling or a lantern, and maybe windows."""
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.skylight
     width, depth, height = config.room.sample(layout)
     kind = spec.kind.sample(layout)
     openings = _openings(layout, spec, kind, width, depth)
-    elements, rects = ceiling_glazing(glazing, config, layout, kind, openings, height, "skylight")
+    elements, rects = ceiling_glazing(glazing, spec, config.panes, layout, kind, openings, height, "skylight")
     walls = room_walls(width, depth, height)
     elements = build_elements(layout, glazing, width, depth, height, walls, Choice.of(window_band=0.8,
                                                                                       door=0.2),
@@ -167,4 +196,8 @@ def build_skylight_scene(config: FamilyConfig, rng: np.random.Generator) -> Scen
     return finish_scene(config, streams, palette, glazing, site, "skylight")
 
 
-__all__ = ["build_skylight_scene", "ceiling_glazing", "ceiling_pieces"]
+FAMILY = Family("skylight", SkylightFamilyConfig, build_skylight_scene)
+
+
+__all__ = ["FAMILY", "SkylightConfig", "SkylightFamilyConfig", "build_skylight_scene", "ceiling_glazing",
+           "ceiling_pieces"]

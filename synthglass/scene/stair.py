@@ -10,9 +10,12 @@ on a deck (skirt) box, under a handrail box.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 
-from synthglass.family_config import FamilyConfig, StairConfig
+from synthglass.family_config import Choice, Family, FamilyConfig, Range, probability
 from synthglass.scene.atrium import balustrade
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
@@ -20,6 +23,40 @@ from synthglass.scene.room import GlassElement, Wall, WallSlots, room_walls, win
 from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli
 from synthglass.scene.site import Site, finish_scene, room_shell, start_scene
 from synthglass.scene.types import Box, Scene, Surface
+from synthglass.typed_config import section, setting
+
+
+@dataclass(frozen=True)
+class StairConfig:
+    """An escalator or staircase between two levels with glass balustrades along the incline."""
+
+    kind: Choice = setting(Choice.of(escalator=0.5, staircase=0.5), "what climbs between the levels",
+                        options=("escalator", "staircase"))
+    rise_m: Range = setting(Range(3.6, 5.5), "height of the upper level above the lower", 2.4, 30.0)
+    incline_deg: Range = setting(Range(27.0, 35.0), "slope of the incline", 15.0, 50.0)
+    width_m: Range = setting(Range(1.0, 1.8), "width between the balustrades", 0.5, 5.0)
+    pair_probability: float = probability(0.5, "two runs side by side (up and down)")
+    tilt_deg: Range = setting(Range(0.0, 12.0), "outward lean of the balustrade glass from vertical", 0.0, 45.0)
+    balustrade_height_m: Range = setting(Range(0.9, 1.1), "height of the glass above the steps", 0.3, 3.0)
+    pane_length_m: Range = setting(Range(1.0, 2.0), "length of one balustrade pane along the incline",
+                                0.2, 10.0)
+    hall_width_m: Range = setting(Range(12.0, 22.0), "hall extent across the runs (x)", 6.0, 200.0)
+    hall_depth_m: Range = setting(Range(18.0, 30.0), "hall extent along the runs (z)", 8.0, 200.0)
+    upper_height_m: Range = setting(Range(3.0, 4.0), "floor to ceiling on the upper level", 2.0, 20.0)
+
+
+@dataclass(frozen=True)
+class StairFamilyConfig(FamilyConfig):
+    """A family of builder stair."""
+
+    sections: ClassVar[tuple[str, ...]] = ("stair",)
+
+    stair: StairConfig = section(StairConfig, "layout of builder stair")
+
+    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
+        return [("stair.upper_height_m", self.stair.upper_height_m, 0.0),
+                ("stair.rise_m", self.stair.rise_m, 0.5)]
+
 
 _X, _Y, _Z = np.eye(3)
 _SLAB = 0.3
@@ -86,7 +123,7 @@ def _run(glazing: Glazing, spec: StairConfig, rng: np.random.Generator, kind: st
     return elements, surfaces, bounds
 
 
-def build_stair_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
+def build_stair_scene(config: StairFamilyConfig, rng: np.random.Generator) -> Scene:
     streams, palette, glazing = start_scene(config, rng)
     layout, spec = streams.layout, config.stair
     width, depth = spec.hall_width_m.sample(layout), spec.hall_depth_m.sample(layout)
@@ -146,3 +183,6 @@ def build_stair_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
                       "incline_deg": float(np.degrees(incline)), "tilt_deg": float(np.degrees(tilt)),
                       "ground_below_floor_m": float(-ground_y)})
     return finish_scene(config, streams, palette, glazing, site, "stair")
+
+
+FAMILY = Family("stair", StairFamilyConfig, build_stair_scene)
