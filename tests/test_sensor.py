@@ -15,11 +15,11 @@ import yaml
 from PIL import Image
 
 from synthglass.errors import UserError
-from synthglass.family_config import FamilyConfig, IntRange, MixMember, Range, SensorConfig, load_family
+from synthglass.family_config import IntRange, Range, SensorConfig, load_family
 from synthglass.render.tonemap import srgb_to_linear, tonemap_srgb8
 from synthglass.render.sensor import (
     EFFECTS, add_noise, apply_blur, apply_sensor, draw_sensor_parameters, jpeg_round_trip,
-    sensor_active, sensor_config_for, vignetting_gain,
+    sensor_active, vignetting_gain,
 )
 from synthglass.seeds import sensor_rng
 
@@ -80,11 +80,11 @@ def test_effects_are_deterministic_per_seed_and_index():
 
 
 def test_sensor_stream_differs_from_the_builder_and_renderer_streams():
-    from synthglass.scene import sample_rng
+    from synthglass.scene import scene_rng
     from synthglass.seeds import render_seed
 
     ours = sensor_rng(7, 3).integers(0, 2**32, 4)
-    assert not np.array_equal(ours, sample_rng(7, 3).integers(0, 2**32, 4))
+    assert not np.array_equal(ours, scene_rng(7, 3).integers(0, 2**32, 4))
     assert render_seed(7, 3) not in ours
 
 
@@ -203,21 +203,6 @@ def test_default_family_has_moderate_sensor_effects():
     assert sensor.shot_noise.hi <= 0.02 and sensor.read_noise.hi <= 0.005 and sensor.blur_sigma_px.hi <= 1.5
 
 
-def test_a_mix_uses_the_sensor_of_the_member_that_built_the_scene():
-    from tests.conftest import make_room_scene
-
-    quiet = FamilyConfig(family="quiet", sensor=ALL_OFF)
-    noisy = FamilyConfig(family="noisy", sensor=ALL_ON)
-    mix = FamilyConfig(family="blend", builder="mix",
-                       mix=(MixMember("quiet.yaml", 1.0, quiet), MixMember("noisy.yaml", 1.0, noisy)))
-    scene = make_room_scene()
-    scene.info["mix_member"] = "noisy.yaml"
-    assert sensor_config_for(mix, scene) == ALL_ON
-    scene.info["mix_member"] = "quiet.yaml"
-    assert sensor_config_for(mix, scene) == ALL_OFF
-    assert sensor_config_for(noisy, scene) == ALL_ON
-
-
 # ----------------------------------------------------------------------------- the render job
 
 TINY = ["--width", "64", "--height", "48", "--spp", "2", "--no-progress"]
@@ -269,12 +254,12 @@ def test_switches_off_give_the_clean_render_of_the_job(runs):
     from synthglass.render.denoise import denoised_srgb8
     from synthglass.render.mitsuba import render_scene
     from synthglass.render.variant import select_variant
-    from synthglass.scene import build_scene, sample_rng
+    from synthglass.scene import build_scene, scene_rng
     from synthglass.seeds import render_seed
 
     scene_file, run = runs["off"]
     select_variant(None, threads=os.cpu_count() or 1)  # as the job: one worker, all cores
-    scene = build_scene(load_family(scene_file), sample_rng(5, 0))
+    scene = build_scene(load_family(scene_file), scene_rng(5, 0))
     # The job's clean image: the render, denoised (the default).
     clean = denoised_srgb8(render_scene(scene, 64, 48, 2, 12, seed=render_seed(5, 0), guides=True))
     stored = np.asarray(Image.open(run / "000000" / "rgb.png").convert("RGB"))

@@ -149,13 +149,12 @@ class RenderWorker:
         self.sized_for = settings.film
 
     def _build(self, seed: int, index: int):
-        """(the Scene of sample `index`, the sensor section that applies to it: its mix member's
-        in a mix family)."""
-        from synthglass.render.sensor import sensor_config_for
-        from synthglass.scene import build_scene
+        """(the Scene of sample `index`, the sensor section of the family config that built it: its
+        mix member's in a mix family)."""
+        from synthglass.scene import build_scene_and_config
 
-        scene = build_scene(self.family, seeds.scene_rng(seed, index))
-        return scene, sensor_config_for(self.family, scene)
+        scene, built_by = build_scene_and_config(self.family, seeds.scene_rng(seed, index))
+        return scene, built_by.sensor
 
     def _render(self, scene, seed: int, index: int, settings: RenderSettings, clock: "_Stopwatch"):
         """(rgb (H, W, 3) uint8 sRGB, linear (H, W, 3) float32 HDR): the path tracer's image, or

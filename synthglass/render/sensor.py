@@ -18,28 +18,17 @@ import math
 
 import numpy as np
 
-from synthglass.family_config import REAL_FOV_X_DEG, FamilyConfig, SensorConfig
+from synthglass.family_config import REAL_FOV_X_DEG, SensorConfig
 from synthglass.render.tonemap import tonemap_srgb8
 
 __all__ = [
     "EFFECTS", "SensorConfig", "add_noise", "apply_blur", "apply_sensor", "apply_vignetting",
     "apply_white_balance", "draw_sensor_parameters", "jpeg_round_trip", "sensor_active",
-    "sensor_config_for", "vignetting_gain",
+    "vignetting_gain",
 ]
 
 # The effects in the order they act; also the order of the child streams (do not reorder).
 EFFECTS = ("vignetting", "blur", "noise", "white_balance", "jpeg")
-
-
-def sensor_config_for(family: FamilyConfig, scene) -> SensorConfig:
-    """The sensor section that applies to `scene`: its mix member's for a mix family."""
-    if family.builder != "mix":
-        return family.sensor
-    member_file = scene.info.get("mix_member")
-    for member in family.mix:
-        if member.file == member_file:
-            return member.config.sensor
-    raise ValueError(f"scene names mix member {member_file!r}, which the family {family.family!r} lacks")
 
 
 def sensor_active(config: SensorConfig) -> bool:
