@@ -127,12 +127,13 @@ def tiny_config(**changes) -> MonoGlass3DConfig:
 
 def small_config(**changes) -> MonoGlass3DConfig:
     """Same code path as `full` at reduced widths and depths, for training from scratch on a CPU
-    (the CPU-scale study, docs/study/cpu/): a ViT of width 192, 6 blocks, fusion and attention at
-    64 channels. Its size and speed are in BENCHMARKS.md ("Training throughput")."""
+    (the CPU-scale study): a ViT of width 192 and 5 blocks, fusion and attention at 64 channels,
+    3.75M parameters. Chosen for speed at 224x182 on 2 cores (BENCHMARKS.md, "Training throughput":
+    a sixth block or wider upsampling heads cost a quarter of the images per second)."""
     sizes = dict(
-        backbone_embed_dim=192, backbone_depth=6, backbone_heads=3, channels=64, norm_groups=16,
+        backbone_embed_dim=192, backbone_depth=5, backbone_heads=3, channels=64, norm_groups=16,
         attention_heads=4, seg_attention_layers=2, plane_encoder_layers=1, plane_decoder_layers=2,
-        ffn_dim=256, upsample_widths=(64, 32, 16),
+        ffn_dim=256, upsample_widths=(32, 16, 8),
     )
     sizes.update(changes)
     return MonoGlass3DConfig(**sizes)
