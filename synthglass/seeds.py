@@ -6,7 +6,7 @@ streams are independent, any sample can be redone alone, and shards never overla
 - scene: the scene builder's generator (layout, materials, lighting, camera; scene/sampling.py
   spawns its child streams from it);
 - render: the path tracer's 32-bit sampler seed;
-- sensor: the camera effects on the RGB (sensor.py).
+- sensor: the camera effects on the RGB (render/sensor.py).
 The words are part of every rendered sample's bytes: never change or reuse one.
 """
 
