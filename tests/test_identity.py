@@ -19,30 +19,54 @@ from synthglass.study.study_config import load_config as load_study
 
 
 @pytest.mark.parametrize("name, sha", [
-    ("default", "a9500312ee3f7171a59b35203d3d8bac5c8a0f29910798f31df3367c05e89035"),
-    ("mix", "5d9a567d07165503f8e3cf4bb6258a63b2b603a7f658567ecc4db5a10513011b"),
-    ("corridor", "3c207dad326523109d962fd4d22417fd995179ab0128fadbbe59a77fff0e7deb"),
+    ("default", "f138c7a8f1490ea61931d9d325b6f058f29ed4b69d6110f011981f8f88517b47"),
+    ("mix", "d0c050b32fed378a05dcb419d056374407ab27f836fd2b9bf4110a8f51963478"),
+    ("corridor", "b9b81014090a598aae76a0ac9553d19156334ae019eaa72715c7966a9ff0b65f"),
 ])
 def test_render_run_hash_is_pinned(name, sha):
-    """The config_sha256 that every sample's meta.json of a default render run records."""
+    """The config_sha256 that every sample's meta.json of a default render run records (changed
+    on 2026-12-17, on purpose, when runs began to record the label rule and the image method)."""
     scene_file = resources.scene_file(name)
     job = render_job.RenderJob(scene_file=scene_file, out=Path("unused"), n=1)
     assert render_job.config_hash(render_job.run_config(job, load_family(scene_file))) == sha
 
 
 def test_study_cell_ids_are_pinned():
-    """Ids of the smoke study's cells, pretraining, render pool and proxy target as a study run
-    before the config mechanism was unified named them: finished cells are found again."""
+    """Ids of the smoke study's cells, pretraining, render pool and proxy target (the config
+    mechanism's unification kept them; recording the label rule and image method in every render
+    identity changed them on purpose: pools of older renders are not reused)."""
     config = load_study("domain_gap_smoke")
     sets = study_data.SyntheticSets(config, Path("/unused/cache"))
     proxy = identity.config_digest(study_data.proxy_identity(config), 8)
     planner = study_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
     cells = study_cells.expand_cells(config)
-    assert proxy == "20530250" and sets.pool_folder(None).name == "default-dfbf541b"
+    assert proxy == "8d51cf23" and sets.pool_folder(None).name == "default-7b16c245"
     assert [planner.cell_id(cell) for cell in cells] == [
-        "real_only-f0.5-s0-155a593e", "real_only-f1-s0-0bc21d9d",
-        "pretrain_finetune-n6-f0.5-s0-713b15be", "pretrain_finetune-n6-f1-s0-d29fe8d9"]
-    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1])) == "pretrain-n6-s0-f9bb1b5f"
+        "real_only-f0.5-s0-f8f2330c", "real_only-f1-s0-05020ce7",
+        "pretrain_finetune-n6-f0.5-s0-2d81289b", "pretrain_finetune-n6-f1-s0-52cd770f"]
+    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1])) == "pretrain-n6-s0-913dd775"
+
+
+def test_a_run_of_an_older_label_rule_or_image_method_is_not_resumed(tmp_path):
+    """A run folder whose config.yaml predates the recorded rule and method (as every run made
+    before 2026-12-17 does) is refused with the reason, and left as it is."""
+    import yaml
+
+    scene_file = resources.scene_file("default")
+    out = tmp_path / "run"
+    job = render_job.RenderJob(scene_file=scene_file, out=out, n=1)
+    config = render_job.run_config(job, load_family(scene_file))
+    older = {key: value for key, value in config.items() if key != "labels"}
+    older["render"] = {key: value for key, value in config["render"].items() if key != "method"}
+    out.mkdir()
+    (out / "config.yaml").write_text(yaml.safe_dump(older, sort_keys=True))
+    before = (out / "config.yaml").read_bytes()
+    with pytest.raises(UserError, match="labels") as error:
+        render_job.prepare_run_folder(out, config)
+    assert "render.method" in str(error.value)
+    assert (out / "config.yaml").read_bytes() == before
+    render_job.prepare_run_folder(out / "new", config)  # a fresh folder takes the current config
+    assert yaml.safe_load((out / "new" / "config.yaml").read_text())["labels"] == config["labels"]
 
 
 def test_digest_spellings():

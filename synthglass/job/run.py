@@ -80,12 +80,15 @@ class RenderJob:
 def run_config(job: RenderJob, family) -> dict:
     """The resolved configuration saved as config.yaml; its hash identifies the run."""
     from synthglass import family_config
-    from synthglass.render.scene_spec import INTEGRATOR
+    from synthglass.labels.compute import LABEL_RULE
+    from synthglass.render.scene_spec import IMAGE_METHOD, INTEGRATOR
 
     return {
         "format": FORMAT,
+        "labels": LABEL_RULE,
         "seed": job.seed,
         "render": {
+            "method": IMAGE_METHOD,
             "width": job.settings.width,
             "height": job.settings.height,
             "spp": job.settings.spp,

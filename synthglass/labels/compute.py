@@ -35,6 +35,14 @@ from synthglass.scene.types import AreaLight, Pane, Scene
 from synthglass.scene.visibility import pane_shapes, plane_indices
 
 
+LABEL_RULE = 2
+"""Version of what the labels mean, recorded in every render run's config and study pool's
+identity, so that samples labelled by an older rule are never resumed into or reused:
+1 = the rule before 2026-12-16 (slabs and area lights labelled unlike what the render shows);
+2 = the rule above (labels equal what the render shows: docs/CONVENTIONS.md, BENCHMARKS.md
+"Labels against Mitsuba's own first hits")."""
+
+
 @dataclass(eq=False)
 class Labels:
     """Per-pixel labels (H, W) and per-pane planes of one image.

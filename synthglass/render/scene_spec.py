@@ -46,6 +46,11 @@ from synthglass.scene.types import (
 )
 
 INTEGRATOR = "volpath"
+IMAGE_METHOD = 2
+"""Version of how the pixels are made, recorded beside LABEL_RULE: 1 = slabs as `dielectric`
+boxes, denoiser guides from the first hit; 2 = slabs as boxes of `thindielectric` faces, guides
+that follow specular chains, denoiser input clipped at white (BENCHMARKS.md, "Clean images by
+default")."""
 # Two dark lights in every scene, first and last in Mitsuba's emitter list, with a tiny sampling
 # weight: Mitsuba compiles the first and last light of nonzero weight into its code, and these
 # keep both ends fixed, so that the zero-weight lights of render/template.py's empty slots change

@@ -58,8 +58,13 @@ class RenderSection:
         return RenderSettings(width=self.width, height=self.height, spp=self.spp, max_depth=self.max_depth)
 
     def identity(self) -> dict:
-        """The settings that decide the pixels (not how the job was run)."""
-        return identity.result_identity(RenderSection, typed_config.to_plain(self))
+        """What decides the pixels and labels, not how the job was run: the settings, the image
+        method and the label rule (so a pool made by an older method or rule is never reused)."""
+        from synthglass.labels.compute import LABEL_RULE
+        from synthglass.render.scene_spec import IMAGE_METHOD
+
+        settings = identity.result_identity(RenderSection, typed_config.to_plain(self))
+        return {**settings, "method": IMAGE_METHOD, "labels": LABEL_RULE}
 
 
 @dataclass
