@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -662,11 +663,34 @@ def load_family(path, overrides=()) -> FamilyConfig:
 def family_with_changes(config: FamilyConfig, changes: dict, origin: str) -> FamilyConfig:
     """`config` with a nested mapping of changes (e.g. `{lighting: {mode: night}}`) applied as
     overrides: a mapping below a section changes that section's keys, any other value (a range, a
-    choice map) replaces the field. Raises UserError naming `origin` and the key."""
+    choice map) replaces the field. Raises UserError naming `origin` and the key. A mix takes
+    `family` and `description` itself, and each section's changes go to every member whose builder
+    reads that section."""
+    if config.builder == "mix":
+        return _mix_with_changes(config, changes, origin)
     data = config_to_dict(config)
     for path, value in dotted_overrides(_any_family(), changes):
         apply_override(data, _any_family(), path, value, origin)
     return config_from_dict(data, origin)
+
+
+def _mix_with_changes(config: FamilyConfig, changes: dict, origin: str) -> FamilyConfig:
+    own = {key: value for key, value in changes.items() if key in ("family", "description")}
+    sections = {key: value for key, value in changes.items() if key not in own}
+    for name in sections:
+        if not any(name in builder_sections(member.config.builder) for member in config.mix):
+            raise UserError(f"{origin}: no member of the mix {config.family} reads {name!r} "
+                            f"(its members: {', '.join(m.file for m in config.mix)})")
+    members = []
+    for member in config.mix:
+        read = {name: value for name, value in sections.items()
+                if name in builder_sections(member.config.builder)}
+        if read:
+            member = dataclasses.replace(
+                member, config=family_with_changes(member.config, read, f"{origin}, mix member {member.file}"))
+        members.append(member)
+    # Read back through the parser, so the changed mix is checked like a file (its name included).
+    return config_from_dict(config_to_dict(dataclasses.replace(config, mix=tuple(members), **own)), origin)
 
 
 # ----------------------------------------------------------------------------- writing
@@ -689,6 +713,20 @@ def config_to_dict(config: FamilyConfig) -> dict:
         if name in data and name not in builder_sections(config.builder):
             del data[name]
     return data
+
+
+def write_derived_family(folder: Path, stem: str, data: dict) -> Path:
+    """`folder/<stem>-<hash>.yaml` holding the resolved family `data` (`config_to_dict`), written
+    once: the hash names its content, so every process deriving the same family reads one file."""
+    from synthglass.identity import config_digest
+
+    path = folder / f"{stem}-{config_digest(data, 8)}.yaml"
+    if not path.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        temporary.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        os.replace(temporary, path)
+    return path
 
 
 def documented_yaml(config: FamilyConfig, header: str = "") -> str:

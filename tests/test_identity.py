@@ -111,6 +111,25 @@ def test_family_changes_are_typed_overrides():
         family_with_changes(family, {"lighting": {"colour": 1}}, "changes")
 
 
+def test_changes_to_a_mix_reach_the_members_that_read_them():
+    """A proxy target of a mix: common sections change in every member, a layout section in the
+    members whose builder reads it; a section no member reads is refused."""
+    mix = load_family(resources.scene_file("mix"))
+    changed = family_with_changes(mix, {"family": "proxy-mix", "lighting": {"mode": {"night": 1}},
+                                        "corridor": {"length_m": [12, 14]}}, "changes")
+    assert changed.family == "proxy-mix" and len(changed.mix) == len(mix.mix)
+    assert all(member.config.lighting.mode.options == ("night",) for member in changed.mix)
+    corridors = [member.config for member in changed.mix if member.config.builder == "corridor"]
+    assert corridors and all(config.corridor.length_m.lo == 12.0 for config in corridors)
+    others = {m.file: m.config for m in mix.mix}
+    for member in changed.mix:  # nothing else moved
+        assert member.config.camera == others[member.file].camera
+    with pytest.raises(UserError, match="no member of the mix"):
+        family_with_changes(mix, {"tunnel": {"length_m": [1, 2]}}, "changes")
+    with pytest.raises(UserError, match="lighting.colour"):
+        family_with_changes(mix, {"lighting": {"colour": 1}}, "changes")
+
+
 def test_render_set_overrides_the_family(tmp_path, capsys):
     path = overridden_family(resources.scene_file("default"), ["lighting.mode=night", "room.width_m=[5, 6]"],
                              tmp_path / "run")

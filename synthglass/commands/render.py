@@ -87,18 +87,7 @@ def overridden_family(scene_file: Path, overrides: list[str], out: Path) -> Path
     """The family of `scene_file` with `--set` overrides, written as a derived family file into
     the run folder (a hidden file named by its content, so every render process, Ray tasks on
     other hosts included, reads the same family). Raises UserError before writing anything."""
-    import os
-
-    import yaml
-
     from synthglass import family_config
-    from synthglass.identity import config_digest
 
     data = family_config.config_to_dict(family_config.load_family(scene_file, overrides))
-    path = out / f".family-{scene_file.stem}-{config_digest(data, 8)}.yaml"
-    if not path.is_file():
-        out.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        temporary.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-        os.replace(temporary, path)
-    return path
+    return family_config.write_derived_family(out, f".family-{scene_file.stem}", data)

@@ -21,8 +21,7 @@ import os
 import shutil
 from pathlib import Path
 
-import yaml
-
+from synthglass import family_config
 from synthglass.errors import UserError
 from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
@@ -40,7 +39,7 @@ class RenderFailed(UserError):
 def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None) -> dict:
     """The resolved family (`config_to_dict`) of a family file or name, with `changes` applied
     as overrides (`family_config.family_with_changes`) and `knob` switched off."""
-    from synthglass import family_config, resources
+    from synthglass import resources
 
     path = resources.scene_file(name_or_path)
     family = family_config.load_family(path)
@@ -50,17 +49,6 @@ def family_data(name_or_path: str, changes: dict | None = None, knob: str | None
     if knob is not None:
         family = family_config.with_knob_off(family, knob)
     return family_config.config_to_dict(family)
-
-
-def write_family(folder: Path, stem: str, data: dict) -> Path:
-    """`folder/<stem>-<hash>.yaml` holding `data` (written once; the hash names its content)."""
-    path = folder / f"{stem}-{config_digest(data, 8)}.yaml"
-    if not path.is_file():
-        folder.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        temporary.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-        os.replace(temporary, path)
-    return path
 
 
 def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSection) -> None:
@@ -124,7 +112,7 @@ class SyntheticSets:
         if (view / ".complete").is_file():
             return view
         stem, data = self.family(knob)
-        family_file = write_family(self.cache / "families", stem, data)
+        family_file = family_config.write_derived_family(self.cache / "families", stem, data)
         pool = folder / "pool"
         render_run(family_file, pool, n, self.config.synthetic.seed, self.config.synthetic.render)
         missing = sorted(set(range(n)) - set(native.list_samples(pool)))
@@ -208,7 +196,7 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
 
     proxy = config.proxy_target
     folder = cache / f"proxy_target-{config_digest(identity, 8)}"
-    family_file = write_family(cache / "families", "proxy_target", identity["family"])
+    family_file = family_config.write_derived_family(cache / "families", "proxy_target", identity["family"])
     render = folder / "render"
     render_run(family_file, render, proxy.n, proxy.seed, proxy.render)
     assembling = root.with_name(f".{root.name}.{os.getpid()}.tmp")
