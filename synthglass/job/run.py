@@ -107,10 +107,10 @@ def config_hash(config: dict) -> str:
     return config_digest(config, compact=False)  # the spelling every run's meta.json records
 
 
-def _differences(old, new, prefix: str = "") -> list[str]:
+def _differences(old, new) -> list[str]:
     from synthglass.identity import differences
 
-    return [f"{key}: {was!r} in the run, {now!r} now" for key, was, now in differences(old, new, prefix)]
+    return [f"{key}: {was!r} in the run, {now!r} now" for key, was, now in differences(old, new)]
 
 
 def prepare_run_folder(out: Path, config: dict) -> None:

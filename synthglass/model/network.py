@@ -128,8 +128,8 @@ def tiny_config(**changes) -> MonoGlass3DConfig:
 def small_config(**changes) -> MonoGlass3DConfig:
     """Same code path as `full` at reduced widths and depths, for training from scratch on a CPU
     (the CPU-scale study): a ViT of width 192 and 5 blocks, fusion and attention at 64 channels,
-    3.75M parameters. Chosen for speed at 224x182 on 2 cores (BENCHMARKS.md, "Training throughput":
-    a sixth block or wider upsampling heads cost a quarter of the images per second)."""
+    3.75M parameters, sized for speed at 224x182 on 2 cores (its training throughput: BENCHMARKS.md,
+    "The small variant at 224 x 182")."""
     sizes = dict(
         backbone_embed_dim=192, backbone_depth=5, backbone_heads=3, channels=64, norm_groups=16,
         attention_heads=4, seg_attention_layers=2, plane_encoder_layers=1, plane_decoder_layers=2,
