@@ -674,6 +674,28 @@ def family_with_changes(config: FamilyConfig, changes: dict, origin: str) -> Fam
     return config_from_dict(data, origin)
 
 
+def member_name(member: MixMember) -> str:
+    """How a mix member is named in `mix_members`: its file's stem (`corridor` for corridor.yaml)."""
+    return Path(member.file).stem
+
+
+def mix_members(config: FamilyConfig, names, origin: str) -> FamilyConfig:
+    """The mix `config` restricted to the members `names` (`member_name`), their weights kept (so
+    each is drawn with weight / sum of the kept weights). Raises UserError naming `origin` when
+    `config` is no mix or a name is none of its members."""
+    names = list(names)
+    if config.builder != "mix":
+        raise UserError(f"{origin}: members = {names}: family {config.family} is no mix (builder: "
+                        f"{config.builder}); name a mix family, e.g. mix")
+    known = [member_name(m) for m in config.mix]
+    unknown = [name for name in names if name not in known]
+    if unknown or not names:
+        raise UserError(f"{origin}: members = {names}: {unknown[0] if unknown else 'empty'}"
+                        f"{' is no member of ' + config.family if unknown else ''}; its members: {known}")
+    kept = tuple(m for m in config.mix if member_name(m) in names)
+    return config_from_dict(config_to_dict(dataclasses.replace(config, mix=kept)), origin)
+
+
 def _mix_with_changes(config: FamilyConfig, changes: dict, origin: str) -> FamilyConfig:
     own = {key: value for key, value in changes.items() if key in ("family", "description")}
     sections = {key: value for key, value in changes.items() if key not in own}

@@ -16,6 +16,8 @@ import yaml
 from PIL import Image
 
 from synthglass.cli import main
+from synthglass.engine import data as engine_data
+from synthglass.engine import train_config
 from synthglass.engine.evaluate import METRIC_NAMES
 from synthglass.errors import UserError
 from synthglass.formats import gs3d
@@ -24,13 +26,14 @@ from synthglass.study import cells as study_cells
 from synthglass.study import data as study_data
 from synthglass.study import report as study_report
 from synthglass.study import run as study_run
-from synthglass.study.sources import SOURCES
+from synthglass.study.sources import BASELINE_TITLES, SOURCES
 from synthglass.study.sources import title as source_title
 from synthglass.study.study_config import PROXY_LABEL, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "synthglass" / "configs" / "domain_gap_smoke.yaml"
 FULL = ROOT / "synthglass" / "configs" / "domain_gap.yaml"
+CPU = ROOT / "synthglass" / "configs" / "domain_gap_cpu.yaml"
 pytestmark = pytest.mark.filterwarnings("ignore:no backbone weights given", "ignore:.*tensorboard.*")
 
 
@@ -86,7 +89,7 @@ def test_full_matrix_expands_to_the_expected_cells():
     assert len(set(ids)) == len(ids)
     groups = {planner.group_id(cell) for cell in cells}
     assert len(groups) == len(cells) // seeds
-    jobs = {planner.pretrain_id(job) for job in map(study_cells.pretrain_of, cells) if job}
+    jobs = {planner.pretrain_id(job) for job in (study_cells.pretrain_of(cell, config) for cell in cells) if job}
     assert len(jobs) == seeds * (3 + knobs)  # one pretraining per (size, knob off, seed)
 
 
@@ -118,6 +121,63 @@ def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
     assert train["data"]["real_fraction"] == 0.5 and train["train"]["seed"] == 1
 
 
+def test_cpu_study_matrix_shares_pretrainings_outside_the_main_pool():
+    config = load_config(CPU)
+    cells = study_cells.expand_cells(config)
+    seeds = len(config.matrix.seeds)
+    # Sources: real_only and pretrain_finetune at 10, 25, 100 %, synthetic_only once; scale rows at
+    # 250 and 500 (1000 is the source row); knob rows at 250: the every-knob row is the scale row.
+    assert len(cells) == seeds * (3 + 3 + 1 + 2 + 4)
+    assert {cell.synthetic_size for cell in cells if cell.knob} == {250}
+    jobs = {}
+    for cell in cells:
+        job = study_cells.pretrain_of(cell, config)
+        if job is not None:
+            jobs.setdefault((job.synthetic_size, job.knob), set()).add(job.seed)
+    assert jobs.pop((1000, None)) == set(config.matrix.seeds)  # the main pool: one pretraining per seed
+    assert set(jobs) == {(250, None), (500, None), *((250, knob) for knob in config.matrix.knobs)}
+    assert all(shared == {config.matrix.seeds[0]} for shared in jobs.values())
+    unshared = load_config(CPU, ["matrix.share_pretraining=false"])
+    assert {study_cells.pretrain_of(cell, unshared).seed for cell in cells if cell.knob} == set(config.matrix.seeds)
+
+
+def test_render_section_carries_every_render_setting_into_the_pool_identity():
+    from synthglass.job.worker import RenderSettings
+    from synthglass.study.study_config import RenderSection
+
+    default = RenderSection()
+    assert (default.spp, default.denoise) == (RenderSettings.spp, RenderSettings.denoise)
+    assert default.settings() == RenderSettings(width=default.width, height=default.height)
+    noisy = RenderSection(denoise=False)
+    assert noisy.settings().denoise is False
+    # Denoising on is what pools cached before the field existed hold: their ids stay; off is new.
+    assert "denoise" not in default.identity() and noisy.identity()["denoise"] is False
+    assert {"method", "labels"} <= set(default.identity())
+
+
+def test_pools_and_proxy_draw_disjoint_mix_members():
+    config = load_config(CPU)
+    pool = study_data.family_data(config.synthetic.family, members=config.synthetic.members)
+    proxy = study_data.family_data(config.proxy_target.family, config.proxy_target.changes,
+                                   members=config.proxy_target.members)
+    pool_files = {member["file"] for member in pool["mix"]}
+    proxy_files = {member["file"] for member in proxy["mix"]}
+    assert len(pool_files) == 7 and len(proxy_files) == 3 and not pool_files & proxy_files
+    everything = study_data.family_data("mix")
+    weights = {member["file"]: member["weight"] for member in everything["mix"]}
+    assert all(member["weight"] == weights[member["file"]] for member in pool["mix"] + proxy["mix"])
+    # The proxy's changes reach each member that reads the section.
+    assert {member["config"]["lighting"]["mode"]["night"] for member in proxy["mix"]} == {0.5}
+    assert all(member["config"]["lighting"]["mode"] != {"day": 0.3, "overcast": 0.2, "night": 0.5}
+               for member in pool["mix"])
+    with pytest.raises(UserError, match="nope is no member of mix"):
+        study_data.family_data("mix", members=["default", "nope"])
+    with pytest.raises(UserError, match="no mix"):
+        study_data.family_data("default", members=["default"])
+    with pytest.raises(UserError, match="empty"):
+        study_data.family_data("mix", members=[])
+
+
 def test_each_source_decides_its_cells_configs_and_title(tmp_path):
     bad = tmp_path / "study.yaml"
     bad.write_text(yaml.safe_dump({"matrix": {"sources": ["real_first"]}}))
@@ -131,7 +191,7 @@ def test_each_source_decides_its_cells_configs_and_title(tmp_path):
         kind = SOURCES[cell.source]
         assert (cell.real_fraction is not None) == kind.uses_real, cell
         assert (cell.synthetic_size is not None) == kind.uses_synthetic, cell
-        assert (study_cells.pretrain_of(cell) is not None) == kind.pretrains, cell
+        assert (study_cells.pretrain_of(cell, config) is not None) == kind.pretrains, cell
         assert planner.cell_config(cell) == kind.train_config(planner, cell)
     assert planner.cell_config(study_cells.CellSpec("synthetic_only", seed=0, synthetic_size=10)) is None
     assert source_title("mixed") == SOURCES["mixed"].title and source_title("other") == "other"
@@ -280,9 +340,12 @@ def read_results(out: Path) -> list[dict]:
 def test_smoke_matrix_produces_all_outputs(smoke):
     out, config, summary = smoke
     assert not summary.failed, (out / "cells").glob("*/error.txt")
-    rows = read_results(out)
+    everything = read_results(out)
+    rows = [row for row in everything if not row["source"].startswith("baseline:")]
     expected = len(config.matrix.sources) * len(config.matrix.real_fractions) * len(config.matrix.seeds)
     assert len(rows) == expected == len(summary.finished)
+    baselines = len(everything) - len(rows)
+    assert baselines == len(config.matrix.seeds) + 3  # an untrained model per seed, three trivial predictors
     for row in rows:
         assert row["status"] == "finished" and row["target"] == PROXY_LABEL
         for name in METRIC_NAMES:
@@ -294,12 +357,38 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     assert PROXY_LABEL in text.splitlines()[0]
     lines = table_lines(text, "## Training sources and real-data budget")
     header, table = lines[0], lines[2:]
-    assert len(table) == len(rows)
+    assert len(table) == len(rows) + 4  # the cells' rows, then the four baselines
+    assert [row[0] for row in table[-4:]] == list(BASELINE_TITLES.values())
     for name in config.report.table_metrics:
         title = study_report.METRIC_TITLES[name] + " "
         column = header.index(next(h for h in header if h.startswith(title)))
         assert any(row[column].startswith("**") for row in table), name
     assert_png(out / "plot_real_fraction.png")
+    for name in ("curves_pretrain.png", "curves_target.png"):  # one line per run of the first seed
+        assert_png(out / name)
+        assert f"({name})" in text
+
+
+def test_smoke_baselines_are_the_trivial_predictors_measured_on_the_test_split(smoke):
+    out, config, _ = smoke
+    rows = {row["source"]: row for row in read_results(out) if row["source"].startswith("baseline:")}
+    target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
+    base = train_config.load_config(config.base_train, list(config.set))
+    dataset, _ = engine_data.evaluation_dataset("gs3d", target, "test", base.data.width, base.data.height,
+                                                0.0, base.data.val_fraction)
+    fractions = [float(dataset[i]["glass_mask"].mean()) for i in range(len(dataset))]
+    glass = rows["baseline:all_glass"]
+    # Everything glass: IoU = the glass fraction, image by image (every test image shows glass).
+    assert float(glass["iou"]) == pytest.approx(sum(fractions) / len(fractions), abs=1e-6)
+    assert float(rows["baseline:all_background"]["iou"]) == 0.0
+    assert glass["abs_rel"] == "" and rows["baseline:all_background"]["abs_rel"] == ""  # no depth predicted
+    median = read_json(out / "baselines.json")["baselines"][-1]
+    assert median["name"] == "median_depth" and 0.05 < median["depth_m"] < 50.0
+    assert math.isfinite(float(rows["baseline:median_depth"]["abs_rel"]))
+    assert rows["baseline:untrained"]["seed"] == str(config.matrix.seeds[0])
+    before = (out / "baselines.json").stat().st_mtime_ns
+    study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).write_outputs()
+    assert (out / "baselines.json").stat().st_mtime_ns == before  # cached, not measured again
 
 
 def test_smoke_cells_share_the_test_split_and_one_pretraining(smoke):
@@ -406,7 +495,7 @@ def test_shards_partition_the_cells_and_keep_pretrainings_together(smoke):
     assert all(study.shard_of(cell) == shard_of[cell] for study in studies for cell in study.cells)
     by_job = {}
     for cell, shard in shard_of.items():
-        job = study_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell, config)
         if job is not None:
             by_job.setdefault(job, set()).add(shard)
     assert by_job and all(len(shards) == 1 for shards in by_job.values())
@@ -421,4 +510,4 @@ def test_report_only_rewrites_the_outputs(smoke, capsys):
     (out / "results.md").unlink()
     assert main(["ablate", "--config", str(SMOKE), "--out", str(out), "--report-only"]) == 0
     assert (out / "results.md").is_file() and "wrote" in capsys.readouterr().out
-    assert [row["status"] for row in read_results(out)] == ["finished"] * 4
+    assert [row["status"] for row in read_results(out)] == ["finished"] * (4 + 4)  # cells, then baselines

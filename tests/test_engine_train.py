@@ -316,6 +316,21 @@ def test_resume_refuses_a_changed_config_and_a_missing_run(rendered, pretrained,
         train(smoke_config(rendered, "model.overrides.channels=16"), pretrained, device="cpu", origin="test")
 
 
+def test_the_plateau_rule_stops_a_run_whose_validation_stops_improving(rendered, tmp_path):
+    # Learning rates 0: every validation equals the first, so none improves on it.
+    frozen = ["optim.lr=0", "optim.backbone_lr=0", "train.max_steps=null", "train.epochs=20",
+              "train.stop_patience=2"]
+    summary = train(smoke_config(rendered, *frozen), tmp_path / "run", device="cpu", origin="test")
+    assert summary["plateau"] and summary["finished"]
+    assert summary["epochs"] == 3 and summary["best_epoch"] == 0  # the first, then 2 without improvement
+    assert len(read_csv(tmp_path / "run" / "val.csv")) == 3
+    again = train(smoke_config(rendered, *frozen[:-2], "train.epochs=30", "train.stop_patience=2"),
+                  tmp_path / "run", resume=True, device="cpu", origin="test")
+    assert again["epochs"] == 3 and again["steps"] == summary["steps"]  # a stopped run stays stopped
+    with pytest.raises(UserError, match="stop_patience"):
+        smoke_config(rendered, "train.stop_patience=0")
+
+
 def test_unknown_monitor_is_refused_before_anything_is_written(rendered, tmp_path):
     with pytest.raises(UserError, match="scheduler.monitor = 'val/accuracy'.*val/smoke/iou"):
         train(smoke_config(rendered, "scheduler.monitor=val/accuracy"), tmp_path / "run", device="cpu", origin="test")

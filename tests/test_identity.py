@@ -44,7 +44,7 @@ def test_study_cell_ids_are_pinned():
     assert [planner.cell_id(cell) for cell in cells] == [
         "real_only-f0.5-s0-f8f2330c", "real_only-f1-s0-05020ce7",
         "pretrain_finetune-n6-f0.5-s0-2d81289b", "pretrain_finetune-n6-f1-s0-52cd770f"]
-    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1])) == "pretrain-n6-s0-913dd775"
+    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1], config)) == "pretrain-n6-s0-913dd775"
 
 
 def test_a_run_of_an_older_label_rule_or_image_method_is_not_resumed(tmp_path):

@@ -20,6 +20,7 @@ from synthglass.engine.losses import (  # noqa: E402
     soft_iou_loss,
 )
 from synthglass.model import MonoGlass3D, tiny_config  # noqa: E402
+from torch.nn import functional as F  # noqa: E402
 from synthglass.model.plane_ops import (  # noqa: E402
     angles_from_normal,
     normal_from_angles,
@@ -284,6 +285,31 @@ def test_total_loss_weights_the_stages_as_eq_12():
     assert losses["plane"].item() == pytest.approx(plane.item(), rel=1e-6)
     total = losses["centerness"] + losses["seg"] + losses["plane"]
     assert losses["total"].item() == pytest.approx(total.item(), rel=1e-6)
+
+
+def test_stage_label_stride_uses_every_kth_label_for_the_stages_only():
+    batch = _batch()
+    model = MonoGlass3D(tiny_config(dropout=0.0)).eval()
+    with torch.no_grad():
+        output = model(torch.rand(2, 3, HEIGHT, WIDTH))
+    full = monoglass3d_loss(output, batch)
+    strided = monoglass3d_loss(output, batch, LossConfig(stage_label_stride=3))
+    for term in ("seg_bce", "seg_iou", "plane_param", "plane_dist"):
+        assert strided[f"{term}@final"].item() == full[f"{term}@final"].item()  # every pixel, as before
+    # A stage's term equals the full-resolution rule on the labels and predictions at those pixels.
+    k = 3
+    logits = F.interpolate(output["stage_seg_logits"][0], size=(HEIGHT, WIDTH), mode="bilinear",
+                           align_corners=False)[:, 0, ::k, ::k]
+    expected = masked_bce_with_logits(logits, batch["glass_mask"][:, ::k, ::k].float(),
+                                      batch["valid"][:, ::k, ::k].bool())
+    assert strided["seg_bce@stage1"].item() == pytest.approx(expected.item(), rel=1e-6)
+    assert strided["seg_bce@stage1"].item() != full["seg_bce@stage1"].item()
+    plane = F.interpolate(output["stage_plane"][1], size=(HEIGHT, WIDTH), mode="bilinear", align_corners=False)
+    reference = plane_loss_terms(plane, batch, LossConfig(), stride=k)
+    assert strided["plane_dist@stage2"].item() == pytest.approx(reference["dist"].item(), rel=1e-6)
+    assert all(torch.isfinite(v) for v in strided.values())
+    with pytest.raises(ValueError, match="stage_label_stride"):
+        LossConfig(stage_label_stride=0)
 
 
 def test_loss_of_the_tiny_model_is_finite_and_trains_everything():

@@ -19,6 +19,8 @@ from synthglass.model import (  # noqa: E402
     full_config,
     init_backbone_weights,
     seg_only_config,
+    build,
+    small_cnn_config,
     small_config,
     tiny,
     tiny_config,
@@ -107,6 +109,21 @@ def test_small_variant_is_the_full_code_path_at_cpu_size():
         out = model(torch.rand(1, 3, 182, 224))
     assert out["seg_logits"].shape == (1, 1, 182, 224) and out["plane"].shape == (1, 3, 182, 224)
     assert len(out["stage_seg_logits"]) == 3
+
+
+def test_small_cnn_variant_feeds_the_same_fusion_from_a_resnet():
+    """The CPU study's departure: a timm ResNet encoder, its levels resampled to the H/14 grid."""
+    model = MonoGlass3D(small_cnn_config()).eval()
+    assert 3e6 <= model.parameter_counts()["total"] <= 8e6
+    with torch.no_grad():
+        out = model(torch.rand(1, 3, 182, 224))
+    assert out["seg_logits"].shape == (1, 1, 182, 224) and out["plane"].shape == (1, 3, 182, 224)
+    assert [tuple(x.shape) for x in out["stage_plane"]] == [(1, 3, 13, 16)] * 3
+    assert model.backbone.level_dims == (64, 128, 256)
+    with pytest.raises(UserError, match="from scratch"):
+        build("small-cnn", "weights/depth_anything_v2_vits.pth")
+    with pytest.raises(ValueError, match="encoder"):
+        small_config(encoder="resnet")
 
 
 def test_model_summary_command_prints_json(capsys):

@@ -26,7 +26,7 @@ Note the absolute form senses the tilt only where the four points straddle the g
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 import torch.nn.functional as F
@@ -77,6 +77,13 @@ class LossConfig:
     """|n . r| is raised to at least this times |r| before dividing (a plane parallel to the ray)."""
     max_ray_depth_m: float = 100.0
     """|t| of the ray-plane intersection is clamped to this, metres (glass reaches 17.76 m)."""
+    # Added after study results were cached: left out of their ids at its default (synthglass.identity).
+    stage_label_stride: int = field(default=1, metadata={"added_later": True})
+    """The cascade stages' terms (not the final output's) use every k-th labelled pixel in each
+    direction: the labels at those pixels exactly (no label is resampled), the stage's prediction
+    resized as always. 1: every pixel (as above). A stage predicts at H/14 x W/14, so k up to
+    about 7 loses little; k = 4 cuts the loss's work by about 3x (BENCHMARKS.md, "Training step
+    parts"). A project option for CPU training, not in the paper."""
 
     def __post_init__(self):
         for name in ("seg_stage_weights", "plane_stage_weights", "centerness_stage_weights"):
@@ -85,6 +92,8 @@ class LossConfig:
             raise ValueError(f"plane_geometry must be 'distance' or 'depth', got {self.plane_geometry!r}")
         if self.distance_kind not in ("absolute", "squared"):
             raise ValueError(f"distance_kind must be 'absolute' or 'squared', got {self.distance_kind!r}")
+        if self.stage_label_stride < 1:
+            raise ValueError(f"stage_label_stride must be at least 1, got {self.stage_label_stride}")
 
 
 # ----------------------------------------------------------------------------- segmentation terms
@@ -170,18 +179,23 @@ def instance_mean(
     return (image_sums[has_glass] / image_counts[has_glass].to(image_sums.dtype)).mean()
 
 
-def plane_loss_terms(plane: torch.Tensor, batch: dict, config: LossConfig) -> dict[str, torch.Tensor]:
+def plane_loss_terms(plane: torch.Tensor, batch: dict, config: LossConfig, stride: int = 1) -> dict[str, torch.Tensor]:
     """L_param and L_dist (or L_depth) of one plane map (B, 3, H, W) at the labels' size, each
-    normalised by eq. 11; returns {"param": ..., "dist" or "depth": ...}."""
+    normalised by eq. 11, on every `stride`-th pixel in each direction; returns
+    {"param": ..., "dist" or "depth": ...}."""
     plane_id = batch["plane_id"]
+    batch_size, height, width = plane_id.shape
     mask = (plane_id > 0) & batch["valid"].bool()
+    rays = pixel_rays(batch["K"].to(plane.dtype), height, width)
+    if stride > 1:
+        plane_id, mask = _every(plane_id, stride), _every(mask, stride)
+        rays, plane = rays[:, ::stride, ::stride], _every(plane, stride)
     image_index = torch.nonzero(mask)[:, 0]
     instance_id = plane_id[mask]
     pred = plane.permute(0, 2, 3, 1)[mask]  # (N, 3)
-    target = batch["plane_map"].permute(0, 2, 3, 1)[mask].to(pred.dtype)
-    batch_size, height, width = plane_id.shape
+    target = _every(batch["plane_map"], stride).permute(0, 2, 3, 1)[mask].to(pred.dtype)
     terms = {"param": instance_mean(plane_param_l1(pred, target), image_index, instance_id, batch_size)}
-    rays = pixel_rays(batch["K"].to(pred.dtype), height, width)[mask]
+    rays = rays[mask]
     pred_normal = normal_from_angles(pred[:, 0], pred[:, 1])
     if config.plane_geometry == "distance":
         gt_normal = normal_from_angles(target[:, 0], target[:, 1])
@@ -191,7 +205,7 @@ def plane_loss_terms(plane: torch.Tensor, batch: dict, config: LossConfig) -> di
         )
         terms["dist"] = instance_mean(distance, image_index, instance_id, batch_size)
     else:
-        depth_target = batch["glass_depth"][mask].to(pred.dtype)
+        depth_target = _every(batch["glass_depth"], stride)[mask].to(pred.dtype)
         # Glass without a depth label (0: a slab's edge seen grazing, or the real data's gaps) is
         # left out of the means, not counted as a zero error.
         labelled = depth_target > 0
@@ -209,6 +223,11 @@ def _stage_weights(weights: tuple[float, ...], count: int, name: str) -> tuple[f
     if count > len(weights):
         raise ValueError(f"{name} has {len(weights)} weights for {count} outputs")
     return tuple(weights[len(weights) - count:])
+
+
+def _every(x: torch.Tensor, stride: int) -> torch.Tensor:
+    """Every `stride`-th pixel of the last two dimensions (all of them for stride 1)."""
+    return x if stride == 1 else x[..., ::stride, ::stride]
 
 
 def _to_label_size(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
@@ -246,11 +265,13 @@ def monoglass3d_loss(output: dict, batch: dict, config: LossConfig | None = None
 
     seg_outputs = list(output["stage_seg_logits"]) + [output["seg_logits"]]
     names = [f"stage{k + 1}" for k in range(len(seg_outputs) - 1)] + ["final"]
+    strides = [config.stage_label_stride] * (len(seg_outputs) - 1) + [1]  # the final output: every pixel
     seg_weights = _stage_weights(config.seg_stage_weights, len(seg_outputs), "seg_stage_weights")
-    for name, logits, weight in zip(names, seg_outputs, seg_weights):
-        logits = _to_label_size(logits, size)[:, 0]
-        add("seg_bce", name, masked_bce_with_logits(logits, glass, valid), weight)
-        add("seg_iou", name, soft_iou_loss(torch.sigmoid(logits), glass, valid, config.iou_smooth), weight)
+    for name, logits, weight, k in zip(names, seg_outputs, seg_weights, strides):
+        logits = _every(_to_label_size(logits, size)[:, 0], k)
+        seen, target = _every(valid, k), _every(glass, k)
+        add("seg_bce", name, masked_bce_with_logits(logits, target, seen), weight)
+        add("seg_iou", name, soft_iou_loss(torch.sigmoid(logits), target, seen, config.iou_smooth), weight)
 
     centerness_outputs = list(output.get("stage_centerness_logits", []))
     if centerness_outputs:
@@ -260,15 +281,15 @@ def monoglass3d_loss(output: dict, batch: dict, config: LossConfig | None = None
         weights = _stage_weights(
             config.centerness_stage_weights, len(centerness_outputs), "centerness_stage_weights"
         )
-        for name, logits, weight in zip(names, centerness_outputs, weights):
-            logits = _to_label_size(logits, size)[:, 0]
-            add("centerness", name, masked_bce_with_logits(logits, target, valid), weight)
+        for name, logits, weight, k in zip(names, centerness_outputs, weights, strides):
+            logits = _every(_to_label_size(logits, size)[:, 0], k)
+            add("centerness", name, masked_bce_with_logits(logits, _every(target, k), _every(valid, k)), weight)
 
     if "plane" in output:
         plane_outputs = list(output["stage_plane"]) + [output["plane"]]
         weights = _stage_weights(config.plane_stage_weights, len(plane_outputs), "plane_stage_weights")
-        for name, plane, weight in zip(names, plane_outputs, weights):
-            for term, value in plane_loss_terms(_to_label_size(plane, size), batch, config).items():
+        for name, plane, weight, k in zip(names, plane_outputs, weights, strides):
+            for term, value in plane_loss_terms(_to_label_size(plane, size), batch, config, k).items():
                 add(f"plane_{term}", name, value, weight)
 
     losses = dict(weighted)

@@ -32,7 +32,6 @@ from synthglass.engine.losses import monoglass3d_loss
 from synthglass.engine.train_config import TrainConfig, config_from_dict, config_to_dict, dump_config
 from synthglass.errors import UserError
 from synthglass.model import network
-from synthglass.model.backbone import init_backbone_weights
 
 # Loss terms written to train.csv (every term, per stage, goes to TensorBoard).
 CSV_TERMS = ("total", "seg", "seg_bce", "seg_iou", "centerness", "plane", "plane_param", "plane_dist", "plane_depth")
@@ -77,7 +76,7 @@ class Trainer:
         torch.manual_seed(config.train.seed)  # the same initial weights on every process
         model = network.MonoGlass3D(self.model_config)
         if payload is None and init is None:
-            init_backbone_weights(model.backbone, config.model.backbone_weights)
+            network.init_encoder(model, config.model.backbone_weights)
         self.model = model.to(context.device)
         self.optimizer = self._optimizer(self.model)
         self.scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(
@@ -276,6 +275,8 @@ class Trainer:
         best = self.progress["best_value"]
         better = not math.isnan(selected) and (
             best is None or (selected < best if self.config.train.select_mode == "min" else selected > best))
+        if scheduler_step:  # a regular validation: counts for the plateau rule
+            self.progress["validations_since_best"] = 0 if better else self.progress.get("validations_since_best", 0) + 1
         if better:
             self.progress["best_value"], self.progress["best_epoch"] = float(selected), epoch
             if self.context.is_main:
@@ -308,7 +309,7 @@ class Trainer:
         results: dict = {}
         stopped = False
         started = time.perf_counter()
-        while self.progress["epoch"] < train.epochs and not stopped:
+        while self.progress["epoch"] < train.epochs and not stopped and not self.progress.get("plateau"):
             epoch = self.progress["epoch"]
             batches = self.epoch_batches(epoch, start=self.progress["batch"])
             if batches.batches == 0:
@@ -352,14 +353,19 @@ class Trainer:
                 results = self._validate(epoch, scheduler_step=True)
             elif stopped:
                 results = self._validate(epoch, scheduler_step=False)  # a final look; the schedule is untouched
-            self.progress["finished"] = last_epoch
+            if (train.stop_patience is not None and epoch_done
+                    and self.progress.get("validations_since_best", 0) >= train.stop_patience):
+                # The plateau rule (train.stop_patience): the validation curve has flattened.
+                self.progress["plateau"] = True
+            self.progress["finished"] = last_epoch or bool(self.progress.get("plateau"))
             self._save_last()
             if self.context.is_main:
                 self._print_epoch(epoch, results)
         return {"steps": self.progress["step"], "epochs": self.progress["epoch"],
                 "finished": self.progress["finished"], "nonfinite_steps": self.progress["nonfinite_steps"],
                 "skipped_samples": self.progress["skipped_samples"], "best_value": self.progress["best_value"],
-                "best_epoch": self.progress["best_epoch"], "validation": results,
+                "best_epoch": self.progress["best_epoch"], "plateau": bool(self.progress.get("plateau")),
+                "validation": results,
                 "seconds": time.perf_counter() - started, "out": str(self.out),
                 "is_main": self.context.is_main}
 

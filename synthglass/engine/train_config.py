@@ -244,6 +244,11 @@ class TrainSection:
         None,
         "Stop after this many optimiser steps in total (smoke runs, benchmarks), None: no limit.", resumable=True)
     val_every: int = setting(1, "Validate every this many epochs (and after the last one).")
+    stop_patience: int | None = setting(
+        None,
+        "The plateau rule: stop when this many validations in a row have not improved "
+        "`select_metric` (its best stays best.pt); `epochs` is then only the upper bound. None: "
+        "always run `epochs`.", added_later=True)
     select_metric: str = setting(
         "val/loss",
         "Validation quantity that picks `best.pt` (project choice: the validation total loss).")
@@ -275,6 +280,8 @@ class TrainSection:
     def __post_init__(self):
         if self.epochs < 1 or self.val_every < 1 or self.log_every < 1:
             raise ValueError("epochs, val_every and log_every must be >= 1")
+        if self.stop_patience is not None and self.stop_patience < 1:
+            raise ValueError(f"stop_patience = {self.stop_patience}: must be >= 1 or null")
         if self.max_steps is not None and self.max_steps < 1:
             raise ValueError(f"max_steps = {self.max_steps}: must be >= 1 or null")
         if self.checkpoint_every < 0 or self.max_nonfinite_steps < 0:

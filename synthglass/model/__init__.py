@@ -16,6 +16,7 @@ from synthglass.model.network import (
     seg_only,
     seg_only_config,
     tiny,
+    small_cnn_config,
     small_config,
     tiny_config,
 )
@@ -34,6 +35,7 @@ __all__ = [
     "seg_only",
     "seg_only_config",
     "tiny",
+    "small_cnn_config",
     "small_config",
     "tiny_config",
 ]

@@ -25,11 +25,14 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from synthglass.errors import UserError
 from synthglass.model.attention import GlassAttention
 from synthglass.model.backbone import DinoV2Backbone, init_backbone_weights
+from synthglass.model.conv_backbone import ConvBackbone
 from synthglass.model.fusion import AdaptiveFusion, StageOutput
 from synthglass.model.heads import UpsamplingHead, plane_activation
 
+ENCODERS = ("dinov2", "cnn")
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
@@ -54,8 +57,15 @@ class MonoGlass3DConfig:
     """Number of last encoder blocks used (the paper: the last three)."""
     channels: int = 256
     """Width of the fusion, attention and head features (the paper: 256)."""
+    encoder: str = "dinov2"
+    """"dinov2": the paper's ViT (sizes below); "cnn": a timm ResNet from scratch (`cnn_name`,
+    `cnn_channels`; model/conv_backbone.py), the CPU-scale study's departure."""
+    cnn_name: str = "resnet18d"
+    """timm ResNet of the "cnn" encoder."""
+    cnn_channels: tuple[int, ...] = (32, 64, 128, 256)
+    """Widths of its four stages (timm's resnet18d: 64, 128, 256, 512)."""
     backbone_embed_dim: int | None = None
-    """Encoder width override (None: ViT-S's 384). Only the tiny test model sets these three."""
+    """ViT width override (None: ViT-S's 384). The small and tiny variants set these three."""
     backbone_depth: int | None = None
     """Encoder depth override (None: 12 blocks)."""
     backbone_heads: int | None = None
@@ -91,6 +101,9 @@ class MonoGlass3DConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "upsample_widths", tuple(self.upsample_widths))  # a YAML list
+        object.__setattr__(self, "cnn_channels", tuple(self.cnn_channels))
+        if self.encoder not in ENCODERS:
+            raise ValueError(f"encoder = {self.encoder!r}: allowed {list(ENCODERS)}")
         if self.channels % 4 or self.channels % self.attention_heads:
             raise ValueError(
                 f"channels ({self.channels}) must be divisible by 4 (position encoding) and by "
@@ -139,7 +152,17 @@ def small_config(**changes) -> MonoGlass3DConfig:
     return MonoGlass3DConfig(**sizes)
 
 
-VARIANTS = {"full": full_config, "seg-only": seg_only_config, "small": small_config, "tiny": tiny_config}
+def small_cnn_config(**changes) -> MonoGlass3DConfig:
+    """The small variant with a convolutional encoder in place of the ViT (a timm resnet18d at half
+    width, 2.8M parameters of 3.9M): the CPU-scale study's departure, since a ViT of this size
+    learns little from scratch on a thousand renders (docs/study/cpu/results.md)."""
+    sizes = dict(encoder="cnn", cnn_name="resnet18d", cnn_channels=(32, 64, 128, 256))
+    sizes.update(changes)
+    return small_config(**sizes)
+
+
+VARIANTS = {"full": full_config, "seg-only": seg_only_config, "small": small_config,
+            "small-cnn": small_cnn_config, "tiny": tiny_config}
 """Variant name (as the CLI spells it) -> config factory."""
 
 
@@ -165,12 +188,17 @@ class MonoGlass3D(nn.Module):
         super().__init__()
         self.config = config = config or MonoGlass3DConfig()
         stages = config.encoder_levels if config.cascades else 1
-        self.backbone = DinoV2Backbone(
-            config.backbone_embed_dim, config.backbone_depth, config.backbone_heads, num_outputs=stages
-        )
+        if config.encoder == "cnn":
+            self.backbone = ConvBackbone(config.cnn_name, config.cnn_channels, num_outputs=stages)
+            level_dims = self.backbone.level_dims
+        else:
+            self.backbone = DinoV2Backbone(
+                config.backbone_embed_dim, config.backbone_depth, config.backbone_heads, num_outputs=stages
+            )
+            level_dims = (self.backbone.embed_dim,) * stages
         self.fusion = nn.ModuleList(
             AdaptiveFusion(
-                self.backbone.embed_dim, config.channels, with_previous=index > 0,
+                level_dims[index], config.channels, with_previous=index > 0,
                 adaptive=config.adaptive_fusion, predict_plane=config.predict_plane,
                 refine_convs=config.refine_convs, branch_convs=config.branch_convs,
                 centerness_convs=config.centerness_convs, offset_scale=config.offset_scale,
@@ -240,8 +268,19 @@ def build(variant: str, backbone_weights: str | Path | None = None, **changes) -
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; choose one of {', '.join(VARIANTS)}")
     model = MonoGlass3D(VARIANTS[variant](**changes))
-    init_backbone_weights(model.backbone, backbone_weights)
+    init_encoder(model, backbone_weights)
     return model
+
+
+def init_encoder(model: MonoGlass3D, backbone_weights: str | Path | None) -> None:
+    """Load the ViT encoder's weights from a local checkpoint (or warn that it stays random); a
+    convolutional encoder always starts from scratch, and naming weights for it is a UserError."""
+    if model.config.encoder == "cnn":
+        if backbone_weights is not None:
+            raise UserError(f"backbone_weights = {backbone_weights}: the convolutional encoder (encoder: cnn) "
+                            "starts from scratch; set model.backbone_weights to null")
+        return
+    init_backbone_weights(model.backbone, backbone_weights)
 
 
 def full(backbone_weights: str | Path | None = None, **changes) -> MonoGlass3D:

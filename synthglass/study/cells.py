@@ -96,8 +96,9 @@ def table_cells(config: AblationConfig) -> dict[str, list[list[CellSpec]]]:
     knobs = knob_list(config)
     if knobs:
         for source in matrix.knob_sources:
-            tables["knobs"].append(row(source, config.knob_fraction, size))  # the baseline: every knob on
-            tables["knobs"] += [row(source, config.knob_fraction, size, knob) for knob in knobs]
+            knob_size = config.knob_size
+            tables["knobs"].append(row(source, config.knob_fraction, knob_size))  # the baseline: every knob on
+            tables["knobs"] += [row(source, config.knob_fraction, knob_size, knob) for knob in knobs]
     return tables
 
 
@@ -111,10 +112,17 @@ def expand_cells(config: AblationConfig) -> list[CellSpec]:
     return list(unique)
 
 
-def pretrain_of(cell: CellSpec) -> PretrainSpec | None:
+def pretrain_of(cell: CellSpec, config: AblationConfig) -> PretrainSpec | None:
+    """The pretraining job `cell` starts from (or, for synthetic_only, is); None without one. With
+    `matrix.share_pretraining`, every seed of a cell outside the main pool (another synthetic size,
+    a knob switched off) starts from the pretraining of the first seed."""
     if not cell.kind.pretrains:
         return None
-    return PretrainSpec(cell.synthetic_size, cell.knob, cell.seed)
+    seed = cell.seed
+    if config.matrix.share_pretraining and (cell.synthetic_size != config.synthetic_size
+                                            or cell.knob is not None):
+        seed = config.matrix.seeds[0]
+    return PretrainSpec(cell.synthetic_size, cell.knob, seed)
 
 
 # ----------------------------------------------------------------------------- training configs
@@ -192,7 +200,7 @@ class Planner:
         return f"{job.label()}-{config_digest(self.identity(self.pretrain_config(job)), 8)}"
 
     def cell_identity(self, cell: CellSpec, with_seed: bool = True) -> dict:
-        job = pretrain_of(cell)
+        job = pretrain_of(cell, self.config)
         own = self.identity(self.cell_config(cell))
         pretrain = self.identity(self.pretrain_config(job)) if job is not None else None
         if not with_seed:

@@ -36,13 +36,17 @@ class RenderFailed(UserError):
     """A render or export the study needs did not complete."""
 
 
-def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None) -> dict:
-    """The resolved family (`config_to_dict`) of a family file or name, with `changes` applied
-    as overrides (`family_config.family_with_changes`) and `knob` switched off."""
+def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None,
+                members: list[str] | None = None) -> dict:
+    """The resolved family (`config_to_dict`) of a family file or name, a mix restricted to
+    `members` (`family_config.mix_members`), with `changes` applied as overrides
+    (`family_config.family_with_changes`) and `knob` switched off."""
     from synthglass import resources
 
     path = resources.scene_file(name_or_path)
     family = family_config.load_family(path)
+    if members is not None:
+        family = family_config.mix_members(family, members, f"{path} with members")
     if changes:
         family = family_config.family_with_changes(family, changes,
                                                    f"{path} with the changes of proxy_target.changes")
@@ -90,7 +94,7 @@ class SyntheticSets:
     def family(self, knob: str | None) -> tuple[str, dict]:
         """(folder stem, resolved family data) of the synthetic family with `knob` off."""
         if knob not in self._families:
-            data = family_data(self.config.synthetic.family, knob=knob)
+            data = family_data(self.config.synthetic.family, knob=knob, members=self.config.synthetic.members)
             stem = str(data.get("family", "family")) + (f"-no-{knob}" if knob else "")
             self._families[knob] = (stem, data)
         return self._families[knob]
@@ -148,7 +152,7 @@ def link_view(pool: Path, view: Path, n: int) -> None:
 
 def proxy_identity(config: AblationConfig) -> dict:
     proxy = config.proxy_target
-    return {"family": family_data(proxy.family, proxy.changes), "n": proxy.n, "seed": proxy.seed,
+    return {"family": family_data(proxy.family, proxy.changes, members=proxy.members), "n": proxy.n, "seed": proxy.seed,
             "test_fraction": proxy.test_fraction, "frames_per_sequence": proxy.frames_per_sequence,
             "render": proxy.render.identity()}
 

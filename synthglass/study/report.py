@@ -14,6 +14,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from synthglass.study.sources import BASELINE_PREFIX
 from synthglass.study.sources import title as source_title
 
 LOWER_IS_BETTER = frozenset({"seg_mae", "ber", "abs_rel", "depth_mae", "rmse"})
@@ -266,6 +267,11 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
         lines.append("")
         if "knobs" in plots:
             lines += [f"![knob contributions]({plots['knobs']})", ""]
+    curves = [name for name in ("curves_pretrain", "curves_target") if name in plots]
+    if curves:
+        lines += ["## Learning curves", "", "Validation metrics of the first seed's runs against the training "
+                  "images they have seen; each run stops by its plateau rule or its epoch limit.", ""]
+        lines += [f"![learning curves]({plots[name]})" for name in curves] + [""]
     lines += study.notes
     return "\n".join(lines).rstrip() + "\n"
 
@@ -327,10 +333,12 @@ def plot_real_fraction(path: Path, groups: list[Group], metrics: list[str], titl
     figure, axes = _panels(plt, metrics, title)
     for axis, metric in zip(axes, metrics):
         for source, members in by_source.items():
-            if members[0].real_fraction is None:  # trained without real data: one level
+            if members[0].real_fraction is None:  # trained without real data, or a baseline: one level
                 level = members[0].mean(metric)
                 if not math.isnan(level):
-                    axis.axhline(level, linestyle="--", color="grey", label=source_title(source))
+                    baseline = source.startswith(BASELINE_PREFIX)
+                    axis.axhline(level, linestyle=":" if baseline else "--", color="grey" if baseline else "black",
+                                 linewidth=1.0, label=source_title(source))
                 continue
             members = sorted(members, key=lambda g: g.real_fraction)
             xs = [100 * g.real_fraction for g in members]
@@ -396,3 +404,49 @@ def plot_knobs(path: Path, pairs: list[tuple[str, Group, Group]], metrics: list[
     axes[0].legend(fontsize=7)
     _finish(plt, figure, path)
     return True
+
+
+def plot_learning_curves(path: Path, curves: dict[str, list[tuple[int, dict[str, float]]]], metrics: list[str],
+                         title: str, levels: dict[str, dict[str, float]] | None = None) -> bool:
+    """Validation metrics against training images seen, one line per run (`curves`: label ->
+    [(images seen, {metric: value})], e.g. from a run's val.csv via `validation_curve`), with
+    `levels` (label -> {metric: value}, e.g. trivial baselines) as dotted lines. False when there
+    is no point to draw."""
+    if not any(points for points in curves.values()):
+        return False
+    plt = _pyplot()
+    figure, axes = _panels(plt, metrics, title)
+    for axis, metric in zip(axes, metrics):
+        for label, points in curves.items():
+            xs = [images for images, values in points if not math.isnan(values.get(metric, math.nan))]
+            ys = [values[metric] for _, values in points if not math.isnan(values.get(metric, math.nan))]
+            if xs:
+                axis.plot(xs, ys, marker=".", linewidth=1.2, label=label)
+        for label, values in (levels or {}).items():
+            if not math.isnan(values.get(metric, math.nan)):
+                axis.axhline(values[metric], linestyle=":", color="grey", linewidth=1.0)
+                axis.annotate(label, (0.01, values[metric]), xycoords=("axes fraction", "data"), fontsize=6,
+                              color="grey", va="bottom")
+        axis.set_xlabel("training images seen")
+        axis.set_ylabel(f"validation {_label(metric)}")
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    _finish(plt, figure, path)
+    return True
+
+
+def validation_curve(val_csv: Path, batch_size: int, prefix: str = "val/") -> list[tuple[int, dict[str, float]]]:
+    """[(images seen, {metric: value})] of a training run's val.csv (`step` x `batch_size` images;
+    metric names without `prefix`)."""
+    rows = []
+    with open(val_csv, newline="", encoding="utf-8") as handle:
+        for row in csv.DictReader(handle):
+            values = {}
+            for key, text in row.items():
+                if key.startswith(prefix) and key.count("/") == 1:
+                    try:
+                        values[key[len(prefix):]] = float(text)
+                    except (TypeError, ValueError):
+                        values[key[len(prefix):]] = math.nan
+            rows.append((int(row["step"]) * batch_size, values))
+    return rows

@@ -36,7 +36,8 @@ from synthglass.study.study_config import AblationConfig, config_to_dict
 
 CELL_FORMAT = "synthglass-ablation-cell/1"
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
-              "knobs": "plot_knobs.png"}
+              "knobs": "plot_knobs.png", "curves_pretrain": "curves_pretrain.png",
+              "curves_target": "curves_target.png"}
 
 
 def write_json_atomic(path: Path, value) -> None:
@@ -121,7 +122,7 @@ class Study:
     def shard_of(self, cell: CellSpec) -> int:
         """The shard that runs `cell`: by its pretraining job when it has one, so that a
         pretraining is never run by two shards."""
-        job = study_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell, self.config)
         key = self.planner.pretrain_id(job) if job is not None else self.ids[cell]
         return int(config_digest(key, 8), 16) % self.shard[1]
 
@@ -130,7 +131,7 @@ class Study:
         that shards started afterwards only train. Returns the synthetic run folders."""
         folders = {}
         for cell in self.cells:
-            job = study_cells.pretrain_of(cell)
+            job = study_cells.pretrain_of(cell, self.config)
             runs = [self.planner.cell_config(cell)]
             if job is not None:
                 runs.append(self.planner.pretrain_config(job))
@@ -142,7 +143,7 @@ class Study:
         return sorted(folders.values())
 
     def _cell_record(self, cell: CellSpec) -> dict:
-        job = study_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell, self.config)
         return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell],
                 "cell": asdict(cell), "target": str(self.target), "target_kind": self.config.target_label,
                 "pretrain": None if job is None else {"job_id": self.planner.pretrain_id(job),
@@ -158,7 +159,7 @@ class Study:
         write_json_atomic(folder / "cell.json", self._cell_record(cell))
         info = {"pretrain_seconds": None, "train_seconds": None, "train_steps": None}
         checkpoint = None
-        job = study_cells.pretrain_of(cell)
+        job = study_cells.pretrain_of(cell, self.config)
         if job is not None:
             checkpoint, pretrain_summary = self._pretrain(job)
             info["pretrain_seconds"] = pretrain_summary.get("seconds")
@@ -247,15 +248,36 @@ class Study:
             rows.append(row)
         return rows
 
+    def baseline_rows(self) -> list[study_report.CellRow]:
+        """The baselines (`study.baselines`) as finished rows of the sources table; none while the
+        target's test split does not exist yet."""
+        from synthglass.study import baselines
+        from synthglass.study.sources import BASELINE_PREFIX
+
+        if not (self.target / "test").is_dir():
+            return []
+        measured = baselines.study_baselines(self.out, self.target, self.planner.target_identity,
+                                             self.planner.finetune_base, list(self.config.matrix.seeds),
+                                             self.config.eval.batch_size, self.device)
+        rows = []
+        for record in measured:
+            source = BASELINE_PREFIX + record["name"]
+            info = {"test_images": record["test_images"], "config": str(self.out / "baselines.json")}
+            rows.append(study_report.CellRow(
+                cell_id=f"{source}-s{record['seed']}", group_id=source, source=source, seed=record["seed"],
+                status="finished", metrics=record["metrics"], info=info))
+        return rows
+
     def write_outputs(self) -> dict[str, str]:
         """results.csv, results.md and the plots from whatever cells are finished."""
         from synthglass.engine.evaluate import METRIC_NAMES
 
         self.out.mkdir(parents=True, exist_ok=True)
+        baseline_rows = self.baseline_rows()
         rows = self.rows()
         target = self.config.target_label
-        study_report.write_csv(self.out / "results.csv", rows, list(METRIC_NAMES), target)
-        groups = study_report.group_rows(rows)
+        study_report.write_csv(self.out / "results.csv", rows + baseline_rows, list(METRIC_NAMES), target)
+        groups = study_report.group_rows(rows + baseline_rows)
 
         def group_of(cells: list[CellSpec]) -> study_report.Group:
             return groups[self.groups[cells[0]]]
@@ -263,6 +285,7 @@ class Study:
         title = "Domain-gap study" + (f" on the {target}" if self.config.is_proxy else " on real data")
         study = study_report.Study(title=title, target=target, is_proxy=self.config.is_proxy)
         study.sources = [group_of(cells) for cells in self.tables["sources"]]
+        study.sources += list(study_report.group_rows(baseline_rows).values())
         study.scale = [group_of(cells) for cells in self.tables["scale"]]
         baselines = {}
         for cells in self.tables["knobs"]:
@@ -284,6 +307,14 @@ class Study:
                 outputs[name] = str(path)
             elif path.is_file():
                 path.unlink()  # a plot of an earlier matrix that this one has no data for
+        for name, curves in self.learning_curves().items():
+            path = self.out / PLOT_FILES[name]
+            what = "pretraining on renders" if name == "curves_pretrain" else "runs on the target's training split"
+            if study_report.plot_learning_curves(path, curves, metrics, f"{title}: {what} (first seed)"):
+                plots[name] = PLOT_FILES[name]
+                outputs[name] = str(path)
+            elif path.is_file():
+                path.unlink()
         failed = [row for row in rows if row.status == "failed"]
         pending = [row for row in rows if row.status == "pending"]
         if failed:
@@ -300,9 +331,30 @@ class Study:
         study_report.write_markdown(self.out / "results.md", md)
         return outputs
 
+    def learning_curves(self) -> dict[str, dict[str, list]]:
+        """Validation curves of the first seed's runs so far: the pretrainings ("curves_pretrain",
+        one per pool) and the source rows' runs on the target ("curves_target"), each against
+        the training images it has seen."""
+        first = self.config.matrix.seeds[0]
+        pretrain, target = {}, {}
+        for cell in self.cells:
+            if cell.seed != first:
+                continue
+            job = study_cells.pretrain_of(cell, self.config)
+            if job is not None:
+                run = self.cache / "pretrain" / self.planner.pretrain_id(job) / "train"
+                if (run / "val.csv").is_file():
+                    batch = self.planner.pretrain_base["data"]["batch_size"]
+                    pretrain[job.label()] = study_report.validation_curve(run / "val.csv", batch)
+            run = self.out / "cells" / self.ids[cell] / "train"
+            if self.planner.cell_config(cell) is not None and (run / "val.csv").is_file():
+                batch = self.planner.finetune_base["data"]["batch_size"]
+                target[cell.label()] = study_report.validation_curve(run / "val.csv", batch)
+        return {"curves_pretrain": pretrain, "curves_target": target}
+
     def _pretrain_seconds(self) -> float:
         """Training time of this study's finished pretraining jobs, each counted once."""
-        jobs = {self.planner.pretrain_id(job) for job in map(study_cells.pretrain_of, self.cells) if job}
+        jobs = {self.planner.pretrain_id(job) for job in (study_cells.pretrain_of(cell, self.config) for cell in self.cells) if job}
         total = 0.0
         for job_id in jobs:
             done = self.cache / "pretrain" / job_id / "done.json"

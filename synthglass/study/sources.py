@@ -104,6 +104,21 @@ SYNTHETIC_SOURCES = tuple(name for name, source in SOURCES.items() if source.use
 """The sources the synthetic scale and leave-one-out rows can use."""
 
 
+BASELINE_PREFIX = "baseline:"
+BASELINE_TITLES = {
+    "untrained": "baseline: untrained model",
+    "all_background": "baseline: everything background",
+    "all_glass": "baseline: everything glass",
+    "median_depth": "baseline: constant training-median glass depth",
+}
+"""The rows every trained cell must beat (`study.baselines`), as results.csv names their source
+(`baseline:<name>`) and results.md titles them."""
+
+
 def title(name: str) -> str:
     """The source's title in results.md and the plots (a name not registered shows as itself)."""
-    return SOURCES[name].title if name in SOURCES else name
+    if name in SOURCES:
+        return SOURCES[name].title
+    if name.startswith(BASELINE_PREFIX):
+        return BASELINE_TITLES.get(name[len(BASELINE_PREFIX):], name)
+    return name

@@ -35,12 +35,17 @@ PROXY_LABEL = "proxy target domain, not real data"
 @dataclass
 class RenderSection:
     """How a render set is made (`synthglass.job.worker.RenderSettings` plus job options; the
-    study renders with more samples per pixel than `synthglass render` by default)."""
+    defaults are those of `synthglass render`)."""
 
     width: int = setting(630, "Image width in pixels (the paper trains at 630).")
     height: int = setting(504, "Image height in pixels (the paper trains at 504).")
-    spp: int = setting(64, "Samples per pixel of the path tracer.")
+    spp: int = setting(RenderSettings.spp, "Samples per pixel of the path tracer (the default of "
+                       "`synthglass render`).")
     max_depth: int = setting(12, "Longest light path.")
+    denoise: bool = setting(
+        RenderSettings.denoise,
+        "Open Image Denoise on the image (labels are never denoised), as `synthglass render` does by "
+        "default.", added_later=True)
     workers: int = setting(1, "Render processes on this machine.", run_only=True)
     variant: str | None = setting(
         None,
@@ -55,7 +60,8 @@ class RenderSection:
 
     def settings(self) -> RenderSettings:
         """The render job's settings (their allowed ranges are checked there)."""
-        return RenderSettings(width=self.width, height=self.height, spp=self.spp, max_depth=self.max_depth)
+        return RenderSettings(width=self.width, height=self.height, spp=self.spp, max_depth=self.max_depth,
+                              denoise=self.denoise)
 
     def identity(self) -> dict:
         """What decides the pixels and labels, not how the job was run: the settings, the image
@@ -89,6 +95,10 @@ class ProxyTargetSection:
     family: str = setting(
         "default",
         "Scene family file, or a packaged family's name (`synthglass families`).")
+    members: list[str] | None = setting(
+        None,
+        "Of a mix family, the members drawn (their file stems, e.g. [corridor, atrium]; weights "
+        "kept); null: all of them. Lets the renders and the proxy target use disjoint families.")
     changes: dict[str, Any] = setting(
         {},
         "Nested keys merged into the family (e.g. `{lighting: {mode: night}}`): what makes the "
@@ -115,6 +125,10 @@ class SyntheticSection:
     family: str = setting(
         "default",
         "Scene family file, or a packaged family's name (`synthglass families`).")
+    members: list[str] | None = setting(
+        None,
+        "Of a mix family, the members drawn (their file stems, e.g. [corridor, atrium]; weights "
+        "kept); null: all of them. Lets the renders and the proxy target use disjoint families.")
     seed: int = setting(0, "Run seed of the renders (every size is a prefix of the same run).")
     size: int | None = setting(
         None,
@@ -165,9 +179,19 @@ class MatrixSection:
     knob_real_fraction: float | None = setting(
         None,
         "Real fraction of the knob rows that use real data (default: the smallest real fraction).")
+    knob_synthetic_size: int | None = setting(
+        None,
+        "Training images of every pool of the leave-one-out rows, the every-knob baseline row "
+        "included (default: synthetic.size); smaller than the main pool keeps the knob-off renders "
+        "affordable.")
     seeds: list[int] = setting(
         [0],
         "Training seeds: every cell runs once per seed; tables show mean ± standard deviation.")
+    share_pretraining: bool = setting(
+        False,
+        "Outside the main pool (the scale rows' other sizes, the knob rows' pools) every seed "
+        "fine-tunes from one pretraining, the first seed's: their spread is then the fine-tuning's "
+        "alone. False: every seed pretrains.")
     mix_ratio: float = setting(
         0.5,
         "Share of synthetic samples drawn into each epoch (and so, on average, each batch) of a "
@@ -187,6 +211,8 @@ class MatrixSection:
         fractions = list(self.real_fractions) + [f for f in extra if f is not None]
         if any(not 0.0 < f <= 1.0 for f in fractions):
             raise ValueError(f"real fractions must be in (0, 1], got {fractions}")
+        if self.knob_synthetic_size is not None and self.knob_synthetic_size < 1:
+            raise ValueError(f"knob_synthetic_size = {self.knob_synthetic_size}: must be >= 1 or null")
         if any(size < 1 for size in self.synthetic_sizes):
             raise ValueError(f"synthetic_sizes = {self.synthetic_sizes}: sizes must be >= 1")
         if not 0.0 < self.mix_ratio < 1.0:
@@ -267,6 +293,11 @@ class AblationConfig:
         if self.synthetic.size is not None:
             return self.synthetic.size
         return max(self.matrix.synthetic_sizes) if self.matrix.synthetic_sizes else None
+
+    @property
+    def knob_size(self) -> int | None:
+        """Training images of the pools of the leave-one-out rows."""
+        return self.matrix.knob_synthetic_size or self.synthetic_size
 
     @property
     def scale_fraction(self) -> float:

@@ -1,0 +1,70 @@
+# The domain-gap study at the scale of a 2-core CPU: does pretraining on renders help, how much
+# labelled target data does it replace, which randomisation matters. Results: docs/study/cpu/.
+#
+# The target domain is a PROXY, not real data: renders of three scene families that no pool
+# contains (office, shopfront, stair), with changed appearance (more night, brick and concrete,
+# tinted glass, wider exposure) and strong sensor effects, exported to the GS3D layout in
+# sequences of 4 frames. Every output says so.
+#
+# Run it in chunks (each call stops cleanly when interrupted; a rerun skips finished cells and
+# resumes renders and trainings), with --out outside the clone:
+#   synthglass ablate --config domain_gap_cpu --out ~/synthglass-study/domain_gap_cpu --prepare
+#   synthglass ablate --config domain_gap_cpu --out ~/synthglass-study/domain_gap_cpu
+# (--prepare only renders the proxy target and the pools; README "The CPU-scale study".)
+description: CPU-scale domain-gap study on a proxy target domain (small model, 224x182, from scratch)
+real:
+  root: null              # built in <out>/cache/proxy_target-<hash>/gs3d
+  proxy: true
+proxy_target:
+  family: mix
+  members: [office, shopfront, stair]
+  changes:
+    family: proxy-target
+    lighting:
+      mode: {day: 0.3, overcast: 0.2, night: 0.5}
+      exposure_jitter_ev: [-1.0, 0.7]
+    materials:
+      walls: {paint: 0.4, brick: 0.6}
+      floor: {carpet: 0.4, concrete: 0.6}
+    panes: {tint_strength: [0.05, 0.2]}
+    sensor:
+      vignetting_strength: [0.2, 0.5]
+      blur_probability: 0.7
+      blur_sigma_px: [0.5, 1.5]
+      shot_noise: [0.005, 0.02]
+      jpeg_probability: 0.8
+      jpeg_quality: [50, 85]
+  n: 320                  # 240 training frames (60 sequences), 80 test frames
+  seed: 1000
+  test_fraction: 0.25
+  frames_per_sequence: 4
+  render: {width: 224, height: 182, workers: 2}
+synthetic:
+  family: mix
+  members: [default, corridor, atrium, curtain_wall, meeting_room, layered, skylight]
+  seed: 0
+  size: 1000
+  render: {width: 224, height: 182, workers: 2}
+base_train: small_cpu.yaml
+set: []
+pretrain:
+  set: []                 # small_cpu.yaml as it is: 800-image epochs, the plateau rule, 30 at most
+finetune:
+  set:                    # the target's training split is 24 to 216 frames: shorter epochs, same rule
+    - data.samples_per_epoch=240
+    - train.epochs=20
+matrix:
+  sources: [real_only, synthetic_only, pretrain_finetune]
+  real_fractions: [0.1, 0.25, 1.0]
+  synthetic_sizes: [250, 500, 1000]
+  scale_sources: [pretrain_finetune]
+  scale_real_fraction: 0.1
+  knobs: [lighting, materials, distractors, sensor]
+  knob_sources: [pretrain_finetune]
+  knob_real_fraction: 0.1
+  knob_synthetic_size: 250
+  seeds: [0, 1, 2]
+  share_pretraining: true  # the scale and knob rows fine-tune every seed from one pretraining per pool
+eval:
+  batch_size: 8
+  workers: 0

@@ -1,0 +1,46 @@
+"""A small convolutional encoder (timm ResNet, random initialisation) in place of the ViT: the
+CPU-scale study's departure from the paper (docs/study/cpu/results.md says why).
+
+A ViT of a few million parameters trained from scratch on a thousand renders learns little
+(the small ViT variant); a ResNet's convolutions bring the locality a ViT must learn from data. The
+rest of MonoGlass3D stays as it is: the encoder's last `num_outputs` feature levels (strides 8, 16,
+32) are resampled bilinearly to the grid the fusion stages work on, H/14 x W/14, the ViT's patch
+grid, so fusion, attention and heads see the same shapes whichever encoder feeds them.
+"""
+
+from __future__ import annotations
+
+import timm
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+GRID = 14
+"""Pixels per cell of the grid the fusion stages work on (the ViT's patch size)."""
+
+
+class ConvBackbone(nn.Module):
+    """timm `name` (features_only, `channels` per ResNet stage) returning its last `num_outputs`
+    feature maps, shallow to deep, each (B, C_level, H/14, W/14); input as for DinoV2Backbone
+    (ImageNet-normalised, H and W multiples of 14)."""
+
+    def __init__(self, name: str, channels: tuple[int, ...], num_outputs: int = 3):
+        super().__init__()
+        levels = len(channels)
+        if not 1 <= num_outputs <= levels - 1:
+            raise ValueError(f"num_outputs must be in 1..{levels - 1} for {levels} stages, got {num_outputs}")
+        # timm's feature levels: 0 is the stem, 1..levels the stages.
+        indices = tuple(range(levels + 1 - num_outputs, levels + 1))
+        self.cnn = timm.create_model(name, pretrained=False, features_only=True, out_indices=indices,
+                                     channels=tuple(channels))
+        self.num_outputs = num_outputs
+        self.level_dims = tuple(self.cnn.feature_info.channels())
+
+    @property
+    def patch_size(self) -> int:
+        return GRID
+
+    def forward(self, images: torch.Tensor) -> list[torch.Tensor]:
+        grid = (images.shape[-2] // GRID, images.shape[-1] // GRID)
+        return [F.interpolate(level, size=grid, mode="bilinear", align_corners=False)
+                for level in self.cnn(images)]
