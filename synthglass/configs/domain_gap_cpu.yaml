@@ -11,7 +11,7 @@
 #   synthglass ablate --config domain_gap_cpu --out ~/synthglass-study/domain_gap_cpu --prepare
 #   synthglass ablate --config domain_gap_cpu --out ~/synthglass-study/domain_gap_cpu
 # (--prepare only renders the proxy target and the pools; README "The CPU-scale study".)
-description: CPU-scale domain-gap study on a proxy target domain (small model, 224x182, from scratch)
+description: CPU-scale domain-gap study on a proxy target domain (small-cnn from scratch, renders 224x182, training 112x84)
 real:
   root: null              # built in <out>/cache/proxy_target-<hash>/gs3d
   proxy: true

@@ -247,8 +247,8 @@ class TrainSection:
     stop_patience: int | None = setting(
         None,
         "The plateau rule: stop when this many validations in a row have not improved "
-        "`select_metric` (its best stays best.pt); `epochs` is then only the upper bound. None: "
-        "always run `epochs`.", added_later=True)
+        "`select_metric` (its best stays best.pt); `epochs` is then only the upper bound, and a run "
+        "it stopped stays stopped when resumed. None: always run `epochs`.", added_later=True)
     select_metric: str = setting(
         "val/loss",
         "Validation quantity that picks `best.pt` (project choice: the validation total loss).")

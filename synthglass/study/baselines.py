@@ -45,11 +45,19 @@ class ConstantPredictor(nn.Module):
         return output
 
 
-def median_glass_depth(target: Path, width: int, height: int, val_fraction: float) -> float:
-    """Median z-depth (m) over the labelled glass pixels of the target's training split."""
+def _split(root: Path, split: str, width: int, height: int, val_fraction: float, test_fraction: float = 0.0):
+    """One split of a GS3D root or a render run (a run split as training splits it with
+    `data.native_test_fraction` = test_fraction)."""
     from synthglass.engine import data as engine_data
 
-    dataset, _ = engine_data.evaluation_dataset("gs3d", target, "train", width, height, 0.0, val_fraction)
+    kind = engine_data.detect_kind(root)
+    return engine_data.evaluation_dataset(kind, root, split, width, height, test_fraction, val_fraction)[0]
+
+
+def median_glass_depth(target: Path, width: int, height: int, val_fraction: float, test_fraction: float = 0.0) -> float:
+    """Median z-depth (m) over the labelled glass pixels of the training split of `target` (a GS3D
+    root or a render run)."""
+    dataset = _split(target, "train", width, height, val_fraction, test_fraction)
     depths = []
     for index in range(len(dataset)):
         item = dataset[index]
@@ -61,12 +69,15 @@ def median_glass_depth(target: Path, width: int, height: int, val_fraction: floa
     return float(values.median())
 
 
-def _evaluate(model: nn.Module, target: Path, width: int, height: int, batch_size: int, val_fraction: float,
-              device: torch.device) -> dict:
+def evaluate_predictor(model: nn.Module, target: Path, width: int, height: int, batch_size: int,
+                       val_fraction: float, device: torch.device, split: str = "test",
+                       test_fraction: float = 0.0) -> dict:
+    """{"metrics": means over the images of `split`, "test_images": their number} of a model or a
+    ConstantPredictor, by the evaluation code of the cells."""
     from synthglass.engine import data as engine_data
     from synthglass.engine import evaluate
 
-    dataset, _ = engine_data.evaluation_dataset("gs3d", target, "test", width, height, 0.0, val_fraction)
+    dataset = _split(target, split, width, height, val_fraction, test_fraction)
     batches = engine_data.ShardBatches(len(dataset), batch_size, 0, 1)
     loader = engine_data.loader(dataset, batches, 0, False)
     records, _, _ = evaluate.image_records(model.to(device), loader, device)
@@ -98,11 +109,11 @@ def study_baselines(folder: Path, target: Path, target_identity: dict, train_bas
         torch.manual_seed(seed)  # as the trainer seeds its initial weights
         model = network.MonoGlass3D(config.model.resolved())
         rows.append({"name": UNTRAINED, "seed": seed,
-                     **_evaluate(model, target, width, height, batch_size, val_fraction, torch_device)})
+                     **evaluate_predictor(model, target, width, height, batch_size, val_fraction, torch_device)})
     for name, predictor in ((BACKGROUND, ConstantPredictor(glass=False)), (GLASS, ConstantPredictor(glass=True)),
                             (MEDIAN_DEPTH, ConstantPredictor(glass=True, depth_m=median))):
         row = {"name": name, "seed": 0,
-               **_evaluate(predictor, target, width, height, batch_size, val_fraction, torch_device)}
+               **evaluate_predictor(predictor, target, width, height, batch_size, val_fraction, torch_device)}
         if name == MEDIAN_DEPTH:
             row["depth_m"] = median
         rows.append(row)

@@ -422,11 +422,14 @@ def plot_learning_curves(path: Path, curves: dict[str, list[tuple[int, dict[str,
             ys = [values[metric] for _, values in points if not math.isnan(values.get(metric, math.nan))]
             if xs:
                 axis.plot(xs, ys, marker=".", linewidth=1.2, label=label)
+        shown: dict[float, list[str]] = {}  # levels of equal value share one line and one caption
         for label, values in (levels or {}).items():
             if not math.isnan(values.get(metric, math.nan)):
-                axis.axhline(values[metric], linestyle=":", color="grey", linewidth=1.0)
-                axis.annotate(label, (0.01, values[metric]), xycoords=("axes fraction", "data"), fontsize=6,
-                              color="grey", va="bottom")
+                shown.setdefault(round(values[metric], 4), []).append(label)
+        for level, labels in shown.items():
+            axis.axhline(level, linestyle=":", color="grey", linewidth=1.0)
+            axis.annotate(", ".join(labels), (0.01, level), xycoords=("axes fraction", "data"), fontsize=6,
+                          color="grey", va="bottom")
         axis.set_xlabel("training images seen")
         axis.set_ylabel(f"validation {_label(metric)}")
         axis.grid(alpha=0.3)
