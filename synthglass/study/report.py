@@ -320,6 +320,9 @@ def _errorbar(axis, xs, groups: list[Group], metric: str, label: str, **style):
     return True
 
 
+_BASELINE_COLOURS = ("tab:gray", "tab:brown", "tab:olive", "tab:pink", "tab:cyan")
+
+
 def plot_real_fraction(path: Path, groups: list[Group], metrics: list[str], title: str) -> bool:
     """Metric vs real fraction, one line per source; synthetic_only as a dashed level. False when
     there is nothing finished to draw."""
@@ -337,8 +340,9 @@ def plot_real_fraction(path: Path, groups: list[Group], metrics: list[str], titl
                 level = members[0].mean(metric)
                 if not math.isnan(level):
                     baseline = source.startswith(BASELINE_PREFIX)
-                    axis.axhline(level, linestyle=":" if baseline else "--", color="grey" if baseline else "black",
-                                 linewidth=1.0, label=source_title(source))
+                    colour = _BASELINE_COLOURS[sorted(by_source).index(source) % len(_BASELINE_COLOURS)]
+                    axis.axhline(level, linestyle=":" if baseline else "--", color=colour if baseline else "black",
+                                 linewidth=1.5 if baseline else 1.0, label=source_title(source))
                 continue
             members = sorted(members, key=lambda g: g.real_fraction)
             xs = [100 * g.real_fraction for g in members]

@@ -32,6 +32,13 @@ PROXY_LABEL = "proxy target domain, not real data"
 """What every output says about a study whose target domain is the rendered stand-in."""
 
 
+def _members_setting():
+    """The `members` field of the proxy and synthetic sections."""
+    return setting(None, "Of a mix family, the members drawn (their file stems, e.g. [corridor, atrium]; "
+                         "weights kept); null: all of them. Lets the renders and the proxy target use "
+                         "disjoint families.")
+
+
 @dataclass
 class RenderSection:
     """How a render set is made (`synthglass.job.worker.RenderSettings` plus job options; the
@@ -95,10 +102,7 @@ class ProxyTargetSection:
     family: str = setting(
         "default",
         "Scene family file, or a packaged family's name (`synthglass families`).")
-    members: list[str] | None = setting(
-        None,
-        "Of a mix family, the members drawn (their file stems, e.g. [corridor, atrium]; weights "
-        "kept); null: all of them. Lets the renders and the proxy target use disjoint families.")
+    members: list[str] | None = _members_setting()
     changes: dict[str, Any] = setting(
         {},
         "Nested keys merged into the family (e.g. `{lighting: {mode: night}}`): what makes the "
@@ -125,10 +129,7 @@ class SyntheticSection:
     family: str = setting(
         "default",
         "Scene family file, or a packaged family's name (`synthglass families`).")
-    members: list[str] | None = setting(
-        None,
-        "Of a mix family, the members drawn (their file stems, e.g. [corridor, atrium]; weights "
-        "kept); null: all of them. Lets the renders and the proxy target use disjoint families.")
+    members: list[str] | None = _members_setting()
     seed: int = setting(0, "Run seed of the renders (every size is a prefix of the same run).")
     size: int | None = setting(
         None,
