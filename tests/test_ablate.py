@@ -364,6 +364,9 @@ def test_smoke_matrix_produces_all_outputs(smoke):
         column = header.index(next(h for h in header if h.startswith(title)))
         assert any(row[column].startswith("**") for row in table), name
     assert_png(out / "plot_real_fraction.png")
+    assert "(contact_sheet.png)" in text  # real_only beside pretrain_finetune at 50 %
+    sheet = np.asarray(Image.open(out / "contact_sheet.png").convert("RGB"))
+    assert sheet.shape[1] > 7 * 160 and len(np.unique(sheet.reshape(-1, 3), axis=0)) > 100
     for name in ("curves_pretrain.png", "curves_target.png"):  # one line per run of the first seed
         assert_png(out / name)
         assert f"({name})" in text

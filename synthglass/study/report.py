@@ -267,6 +267,10 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
         lines.append("")
         if "knobs" in plots:
             lines += [f"![knob contributions]({plots['knobs']})", ""]
+    if "sheet" in plots:
+        lines += ["## Test predictions", "", "The first test frames of the target: RGB, ground truth, and "
+                  "the glass and plane depth each cell predicts (first seed).", "", f"![contact sheet]({plots['sheet']})",
+                  ""]
     curves = [name for name in ("curves_pretrain", "curves_target") if name in plots]
     if curves:
         lines += ["## Learning curves", "", "Validation metrics of the first seed's runs against the training "

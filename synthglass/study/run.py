@@ -37,7 +37,7 @@ from synthglass.study.study_config import AblationConfig, config_to_dict
 CELL_FORMAT = "synthglass-ablation-cell/1"
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
               "knobs": "plot_knobs.png", "curves_pretrain": "curves_pretrain.png",
-              "curves_target": "curves_target.png"}
+              "curves_target": "curves_target.png", "sheet": "contact_sheet.png"}
 
 
 def write_json_atomic(path: Path, value) -> None:
@@ -315,6 +315,13 @@ class Study:
                 outputs[name] = str(path)
             elif path.is_file():
                 path.unlink()
+        sheet = self.sheet_checkpoints()
+        if sheet:
+            from synthglass.study.sheet import prediction_sheet
+
+            prediction_sheet(self.out / PLOT_FILES["sheet"], self.target, sheet, self.config.report.sheet_frames)
+            plots["sheet"] = PLOT_FILES["sheet"]
+            outputs["sheet"] = str(self.out / PLOT_FILES["sheet"])
         failed = [row for row in rows if row.status == "failed"]
         pending = [row for row in rows if row.status == "pending"]
         if failed:
@@ -330,6 +337,20 @@ class Study:
         md = study_report.render_markdown(study, list(self.config.report.table_metrics), metrics, plots)
         study_report.write_markdown(self.out / "results.md", md)
         return outputs
+
+    def sheet_checkpoints(self) -> dict[str, Path]:
+        """{"<source> <fraction> %": best.pt} of real_only and pretrain_finetune at the sheet's real
+        fraction (first seed, main pool), when both are finished; else {}."""
+        fraction = self.config.report.sheet_real_fraction or self.config.matrix.smallest_fraction
+        found = {}
+        for cell in self.cells:
+            if (cell.seed == self.config.matrix.seeds[0] and cell.real_fraction == fraction and cell.knob is None
+                    and cell.source in ("real_only", "pretrain_finetune")
+                    and cell.synthetic_size in (None, self.config.synthetic_size)):
+                record = self.out / "cells" / self.ids[cell] / "metrics.json"
+                if record.is_file():
+                    found[f"{cell.source} {100 * fraction:g} %"] = Path(_read_json(record)["checkpoint"])
+        return found if len(found) == 2 else {}
 
     def learning_curves(self) -> dict[str, dict[str, list]]:
         """Validation curves of the first seed's runs so far: the pretrainings ("curves_pretrain",

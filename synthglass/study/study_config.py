@@ -247,6 +247,12 @@ class ReportSection:
     plot_metrics: list[str] = setting(
         ["iou", "delta1", "abs_rel"],
         "Metrics drawn in the plots, one panel each.")
+    sheet_real_fraction: float | None = setting(
+        None,
+        "Real fraction of the contact sheet (`contact_sheet.png`): the test predictions of real_only "
+        "beside pretrain_finetune at this fraction, first seed, once both are finished (default: "
+        "the smallest real fraction).")
+    sheet_frames: int = setting(8, "Test frames on the contact sheet.")
 
 
 @dataclass
