@@ -372,6 +372,19 @@ def test_smoke_matrix_produces_all_outputs(smoke):
         assert f"({name})" in text
 
 
+def test_constant_depth_predictor_puts_every_pixel_at_that_depth():
+    import torch
+
+    from synthglass.engine.evaluate import plane_depth
+    from synthglass.study.baselines import ConstantPredictor
+
+    output = ConstantPredictor(glass=True, depth_m=2.5)(torch.zeros(2, 3, 14, 28))
+    K = torch.tensor([[[30.0, 0.0, 14.0], [0.0, 30.0, 7.0], [0.0, 0.0, 1.0]]]).repeat(2, 1, 1)
+    assert torch.allclose(plane_depth(output["plane"], K), torch.full((2, 14, 28), 2.5, dtype=torch.float64))
+    assert bool((torch.sigmoid(output["seg_logits"]) > 0.999).all())
+    assert "plane" not in ConstantPredictor(glass=False)(torch.zeros(1, 3, 14, 14))
+
+
 def test_smoke_baselines_are_the_trivial_predictors_measured_on_the_test_split(smoke):
     out, config, _ = smoke
     rows = {row["source"]: row for row in read_results(out) if row["source"].startswith("baseline:")}
