@@ -68,3 +68,5 @@ matrix:
 eval:
   batch_size: 8
   workers: 0
+report:
+  sheet_real_fraction: 0.25   # contact_sheet.png: real_only beside pretrain_finetune at 25 %
