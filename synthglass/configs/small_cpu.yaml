@@ -4,7 +4,7 @@
 #   synthglass render --n 1000 --width 224 --height 182 --workers 2 --out renders/small_cpu
 #   synthglass train --config small_cpu --out runs/small_cpu
 #
-# Measured choices (docs/study/cpu/results.md, "Recipe"): the convolutional encoder (a ViT of this
+# Measured choices (docs/study/cpu/README.md, "Recipe"): the convolutional encoder (a ViT of this
 # size learns less from scratch at this budget), learning rate 1e-3 for every layer (the paper's
 # 5e-6 assumes a pretrained encoder), gradient clipping at 10 (at 1.0 the plane terms' gradients,
 # norm 5-20 from scratch, shrink every step 5-20x), plane terms weighted 0.3, 112x84 (renders at

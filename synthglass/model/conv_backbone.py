@@ -1,8 +1,8 @@
 """A small convolutional encoder (timm ResNet, random initialisation) in place of the ViT: the
-CPU-scale study's departure from the paper (docs/study/cpu/results.md says why).
+CPU-scale study's departure from the paper (docs/study/cpu/README.md says why).
 
-A ViT of a few million parameters trained from scratch on a thousand renders learns little
-(the small ViT variant); a ResNet's convolutions bring the locality a ViT must learn from data. The
+A ViT of a few million parameters trained from scratch learned less than this encoder in the
+study's recipe trials; a ResNet's convolutions bring the locality a ViT must learn from data. The
 rest of MonoGlass3D stays as it is: the encoder's last `num_outputs` feature levels (strides 8, 16,
 32) are resampled bilinearly to the grid the fusion stages work on, H/14 x W/14, the ViT's patch
 grid, so fusion, attention and heads see the same shapes whichever encoder feeds them.

@@ -154,8 +154,8 @@ def small_config(**changes) -> MonoGlass3DConfig:
 
 def small_cnn_config(**changes) -> MonoGlass3DConfig:
     """The small variant with a convolutional encoder in place of the ViT (a timm resnet18d at half
-    width, 2.8M parameters of 3.9M): the CPU-scale study's departure, since a ViT of this size
-    learns little from scratch on a thousand renders (docs/study/cpu/results.md)."""
+    width, 2.83M parameters of 3.97M): the CPU-scale study's departure, since a ViT of this size
+    learns less from scratch at this scale (docs/study/cpu/README.md, "Recipe")."""
     sizes = dict(encoder="cnn", cnn_name="resnet18d", cnn_channels=(32, 64, 128, 256))
     sizes.update(changes)
     return small_config(**sizes)

@@ -36,10 +36,10 @@ class ConstantPredictor(nn.Module):
 
     def forward(self, images: torch.Tensor) -> dict:
         batch, _, height, width = images.shape
-        logits = torch.full((batch, 1, height, width), _LOGIT if self.glass else -_LOGIT)
+        logits = torch.full((batch, 1, height, width), _LOGIT if self.glass else -_LOGIT, device=images.device)
         output = {"seg_logits": logits}
         if self.depth_m is not None:
-            plane = torch.zeros(batch, 3, height, width)
+            plane = torch.zeros(batch, 3, height, width, device=images.device)
             plane[:, 2] = self.depth_m
             output["plane"] = plane
         return output
@@ -89,6 +89,7 @@ def study_baselines(folder: Path, target: Path, target_identity: dict, train_bas
     """[{"name", "seed", "metrics", "test_images", ...}] of every baseline, read from
     `folder/baselines.json` when it was made for the same target, model, size and seeds, else
     measured (seconds: a forward pass per seed over the test split) and written there."""
+    from synthglass.engine import distributed
     from synthglass.engine.train_config import config_from_dict
     from synthglass.model import network
 
@@ -102,7 +103,7 @@ def study_baselines(folder: Path, target: Path, target_identity: dict, train_bas
         saved = json.loads(path.read_text(encoding="utf-8"))
         if saved.get("identity_sha") == key:
             return saved["baselines"]
-    torch_device = torch.device(device if device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu"))
+    torch_device = distributed.setup(device).device  # "auto" resolved as for `synthglass eval`
     median = median_glass_depth(target, width, height, val_fraction)
     rows = []
     for seed in seeds:
