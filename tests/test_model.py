@@ -126,6 +126,20 @@ def test_small_cnn_variant_feeds_the_same_fusion_from_a_resnet():
         small_config(encoder="resnet")
 
 
+def test_small_cnn_fusion_grid_is_a_setting():
+    """cnn_grid 7 doubles the fusion grid both ways; the parameters and the outputs' size stay."""
+    coarse, fine = MonoGlass3D(small_cnn_config()), MonoGlass3D(small_cnn_config(cnn_grid=7)).eval()
+    assert fine.parameter_counts() == coarse.parameter_counts()
+    with torch.no_grad():
+        out = fine(torch.rand(1, 3, 84, 112))
+    assert out["seg_logits"].shape == (1, 1, 84, 112) and out["plane"].shape == (1, 3, 84, 112)
+    assert [tuple(x.shape) for x in out["stage_seg_logits"]] == [(1, 1, 12, 16)] * 3
+    with pytest.raises(ValueError, match="multiples of 7"):
+        fine(torch.rand(1, 3, 80, 112))
+    with pytest.raises(ValueError, match="cnn_grid"):
+        small_cnn_config(cnn_grid=0)
+
+
 def test_model_summary_command_prints_json(capsys):
     assert model_summary.run(argparse.Namespace(variant="tiny", json=True)) == 0
     result = json.loads(capsys.readouterr().out)

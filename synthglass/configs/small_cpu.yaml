@@ -8,13 +8,16 @@
 # size learns less from scratch at this budget), learning rate 1e-3 for every layer (the paper's
 # 5e-6 assumes a pretrained encoder), gradient clipping at 10 (at 1.0 the plane terms' gradients,
 # norm 5-20 from scratch, shrink every step 5-20x), plane terms weighted 0.3, 112x84 (renders at
-# 224x182 are resized on loading; about 2.3x the images per second of 224x182). Every "epoch" is
+# 224x182 are resized on loading; about 2.3x the images per second of 224x182), the encoder's levels
+# on a fusion grid of 7-pixel cells (16x12 at 112x84, where the ViT's 14 gives 8x6). Every "epoch" is
 # 800 images, validated after each; the plateau rule stops a run after 4 validations without a
 # better validation loss (best.pt is the best), 30 epochs at most.
 description: small-cnn model from scratch at 112x84 on a CPU
 model:
   variant: small-cnn
   backbone_weights: null          # from scratch: the convolutional encoder has no pretrained weights here
+  overrides:
+    cnn_grid: 7
 data:
   sources:
     - kind: native

@@ -64,6 +64,9 @@ class MonoGlass3DConfig:
     """timm ResNet of the "cnn" encoder."""
     cnn_channels: tuple[int, ...] = (32, 64, 128, 256)
     """Widths of its four stages (timm's resnet18d: 64, 128, 256, 512)."""
+    cnn_grid: int = 14
+    """Pixels per cell of the "cnn" encoder's fusion grid (its levels are resampled to H/g x W/g;
+    H and W must be multiples of g). 14 is the ViT's patch grid; the ViT ignores this."""
     backbone_embed_dim: int | None = None
     """ViT width override (None: ViT-S's 384). The small and tiny variants set these three."""
     backbone_depth: int | None = None
@@ -109,6 +112,8 @@ class MonoGlass3DConfig:
                 f"channels ({self.channels}) must be divisible by 4 (position encoding) and by "
                 f"attention_heads ({self.attention_heads})"
             )
+        if self.cnn_grid < 1:
+            raise ValueError(f"cnn_grid must be at least 1 pixel, got {self.cnn_grid}")
         if self.encoder_levels < 1:
             raise ValueError(f"encoder_levels must be at least 1, got {self.encoder_levels}")
 
@@ -171,7 +176,7 @@ class MonoGlass3D(nn.Module):
 
     Input: images (B, 3, H, W), RGB in [0, 1] (ImageNet-normalised instead when
     `config.normalize_input` is False), H and W multiples of 14 (training size 504 x 630).
-    Output dict, h x w = H/14 x W/14, S = number of fusion stages (3; 1 without cascades):
+    Output dict, h x w = H/14 x W/14 (H/g x W/g for the cnn encoder, g = cnn_grid), S = number of fusion stages (3; 1 without cascades):
     - "seg_logits": (B, 1, H, W) final glass logits (sigmoid: probability);
     - "plane": (B, 3, H, W) final (theta1 [rad], theta2 [rad], d [m]) per pixel, the plane
       n . X + d = 0 with n = (cos t1 sin t2, sin t1, -cos t1 cos t2) in the camera frame;
@@ -189,7 +194,8 @@ class MonoGlass3D(nn.Module):
         self.config = config = config or MonoGlass3DConfig()
         stages = config.encoder_levels if config.cascades else 1
         if config.encoder == "cnn":
-            self.backbone = ConvBackbone(config.cnn_name, config.cnn_channels, num_outputs=stages)
+            self.backbone = ConvBackbone(config.cnn_name, config.cnn_channels, num_outputs=stages,
+                                         grid=config.cnn_grid)
             level_dims = self.backbone.level_dims
         else:
             self.backbone = DinoV2Backbone(
