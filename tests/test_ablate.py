@@ -111,6 +111,32 @@ def test_cell_ids_are_stable_and_follow_what_changes_results():
         full_planner(config).cell_id(real_only)
 
 
+def test_a_study_runs_seed_after_seed_in_table_order():
+    config = load_config(CPU)
+    cells = study_cells.expand_cells(config)
+    order = study_cells.run_order(cells, config)
+    assert sorted(order, key=cells.index) == cells  # every cell once
+    seeds = [cell.seed for cell in order]
+    assert seeds == sorted(seeds, key=config.matrix.seeds.index)
+    first = [cell for cell in cells if cell.seed == config.matrix.seeds[0]]
+    assert order[:len(first)] == first  # the table's rows, in its order
+    assert order[0].source == "real_only" and order[len(first)].seed == config.matrix.seeds[1]
+
+
+def test_the_cpu_study_restricted_to_real_only_keeps_its_cell_ids():
+    """README: the real_only cells train beside --prepare under a restricted matrix."""
+    def ids(overrides):
+        config = load_config(CPU, overrides)
+        sets = study_data.SyntheticSets(config, Path("/nonexistent-cache"))
+        planner = study_cells.Planner(config, "test", {"proxy_target": "p"}, sets.identity)
+        return {cell: planner.cell_id(cell) for cell in study_cells.expand_cells(config)}
+
+    everything = ids([])
+    restricted = ids(["matrix.sources=[real_only]", "matrix.synthetic_sizes=[]", "matrix.knobs=[]"])
+    assert {cell.source for cell in restricted} == {"real_only"} and len(restricted) == 9
+    assert all(everything[cell] == cell_id for cell, cell_id in restricted.items())
+
+
 def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
     config = load_config(FULL, ["matrix.mix_ratio=0.25"])
     cell = study_cells.CellSpec("mixed", seed=1, real_fraction=0.5, synthetic_size=2000, mix_ratio=0.25)

@@ -112,6 +112,14 @@ def expand_cells(config: AblationConfig) -> list[CellSpec]:
     return list(unique)
 
 
+def run_order(cells: list[CellSpec], config: AblationConfig) -> list[CellSpec]:
+    """The order a study runs `cells` in: seed after seed (the matrix's seed order), table order
+    within a seed, so that an interrupted study has every row of the first seed before any cell of
+    the second, and the shared pretrainings are made by the first seed's cells."""
+    rank = {seed: index for index, seed in enumerate(config.matrix.seeds)}
+    return sorted(cells, key=lambda cell: rank.get(cell.seed, len(rank)))
+
+
 def pretrain_of(cell: CellSpec, config: AblationConfig) -> PretrainSpec | None:
     """The pretraining job `cell` starts from (or, for synthetic_only, is); None without one. With
     `matrix.share_pretraining`, every seed of a cell outside the main pool (another synthetic size,

@@ -93,7 +93,8 @@ class Study:
         (self.out / "study.yaml").write_text(yaml.safe_dump(config_to_dict(self.config), sort_keys=False),
                                              encoding="utf-8")
         summary = AblationSummary()
-        cells = [cell for cell in self.cells if self.shard_of(cell) == self.shard[0]]
+        cells = [cell for cell in study_cells.run_order(self.cells, self.config)
+                 if self.shard_of(cell) == self.shard[0]]
         total = len(cells)
         shard = f" (shard {self.shard[0]}/{self.shard[1]})" if self.shard[1] > 1 else ""
         self.log(f"target: {self.target} ({self.config.target_label}); "
