@@ -50,9 +50,10 @@ set: []
 pretrain:
   set: []                 # small_cpu.yaml as it is: 800-image epochs, the plateau rule, 30 at most
 finetune:
-  set:                    # the target's training split is 24 to 216 frames: shorter epochs, same rule
-    - data.samples_per_epoch=240
-    - train.epochs=20
+  set:                    # the target's training split is 24 to 216 frames: shorter epochs, and the
+    - data.samples_per_epoch=240   # patience and cap that its noisy 24-frame validation needs:
+    - train.stop_patience=8        # at patience 4 and 20 epochs runs stopped on noise after 1,200
+    - train.epochs=40              # images or hit the cap still improving (docs/study/cpu/README.md)
 matrix:
   sources: [real_only, synthetic_only, pretrain_finetune]
   real_fractions: [0.1, 0.25, 1.0]
