@@ -176,7 +176,8 @@ class MonoGlass3D(nn.Module):
 
     Input: images (B, 3, H, W), RGB in [0, 1] (ImageNet-normalised instead when
     `config.normalize_input` is False), H and W multiples of 14 (training size 504 x 630).
-    Output dict, h x w = H/14 x W/14 (H/g x W/g for the cnn encoder, g = cnn_grid), S = number of fusion stages (3; 1 without cascades):
+    Output dict, h x w = H/14 x W/14 (H/g x W/g for the cnn encoder, g = cnn_grid), S = number of
+    fusion stages (3; 1 without cascades):
     - "seg_logits": (B, 1, H, W) final glass logits (sigmoid: probability);
     - "plane": (B, 3, H, W) final (theta1 [rad], theta2 [rad], d [m]) per pixel, the plane
       n . X + d = 0 with n = (cos t1 sin t2, sin t1, -cos t1 cos t2) in the camera frame;
