@@ -111,6 +111,20 @@ def test_cell_ids_are_stable_and_follow_what_changes_results():
         full_planner(config).cell_id(real_only)
 
 
+def test_from_pretraining_overrides_only_the_runs_that_start_from_a_pretraining():
+    config = load_config(FULL, ["from_pretraining.set=[optim.lr=2.0e-5]"])
+    planner, plain = full_planner(config), full_planner(load_config(FULL))
+    finetune = study_cells.CellSpec("pretrain_finetune", seed=0, real_fraction=0.25, synthetic_size=20000)
+    real_only = study_cells.CellSpec("real_only", seed=0, real_fraction=0.25)
+    assert planner.cell_config(finetune)["optim"]["lr"] == 2.0e-5
+    assert plain.cell_config(finetune)["optim"]["lr"] == planner.cell_config(real_only)["optim"]["lr"] != 2.0e-5
+    assert planner.cell_id(finetune) != plain.cell_id(finetune)
+    assert planner.cell_id(real_only) == plain.cell_id(real_only)
+    # finetune.set still applies underneath it
+    both = load_config(FULL, ["finetune.set=[train.epochs=3]", "from_pretraining.set=[optim.lr=2.0e-5]"])
+    assert full_planner(both).cell_config(finetune)["train"]["epochs"] == 3
+
+
 def test_a_study_runs_seed_after_seed_in_table_order():
     config = load_config(CPU)
     cells = study_cells.expand_cells(config)

@@ -54,6 +54,10 @@ finetune:
     - data.samples_per_epoch=240   # patience and cap that its noisy 24-frame validation needs:
     - train.stop_patience=8        # at patience 4 and 20 epochs runs stopped on noise after 1,200
     - train.epochs=40              # images or hit the cap still improving (docs/study/cpu/README.md)
+from_pretraining:
+  set:                    # pretrain_finetune only: at the from-scratch rate of 1e-3 fine-tuning lost
+    - optim.lr=1.0e-4              # segmentation that the pretraining had; at 1e-4 it kept it and
+    - optim.backbone_lr=1.0e-4     # gained depth (trial F1, docs/study/cpu/README.md)
 matrix:
   sources: [real_only, synthetic_only, pretrain_finetune]
   real_fractions: [0.1, 0.25, 1.0]

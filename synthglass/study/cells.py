@@ -149,6 +149,8 @@ class Planner:
             train_config.load_config(config.base_train, stage + list(config.pretrain.set)))
         self.finetune_base = train_config.config_to_dict(
             train_config.load_config(config.base_train, stage + list(config.finetune.set)))
+        self.from_pretraining_base = train_config.config_to_dict(train_config.load_config(
+            config.base_train, stage + list(config.finetune.set) + list(config.from_pretraining.set)))
 
     # -- synthetic sets
 
@@ -180,9 +182,10 @@ class Planner:
         """The cell's own training run (None when its pretraining is the run)."""
         return cell.kind.train_config(self, cell)
 
-    def finetune_config(self, cell: CellSpec, sources: list[dict]) -> dict:
-        """The fine-tuning base on `sources` at the cell's real fraction and seed."""
-        data = copy.deepcopy(self.finetune_base)
+    def finetune_config(self, cell: CellSpec, sources: list[dict], pretrained: bool = False) -> dict:
+        """The fine-tuning base on `sources` at the cell's real fraction and seed; with
+        `pretrained`, the base of runs that start from a pretraining (`from_pretraining.set`)."""
+        data = copy.deepcopy(self.from_pretraining_base if pretrained else self.finetune_base)
         data["data"]["sources"] = sources
         data["data"]["real_fraction"] = cell.real_fraction
         data["data"]["max_samples"] = None

@@ -70,7 +70,7 @@ class PretrainFinetune(CellSource):
     uses_real, uses_synthetic, pretrains = True, True, True
 
     def train_config(self, planner, cell) -> dict:
-        return planner.finetune_config(cell, [planner.real_source(1.0)])
+        return planner.finetune_config(cell, [planner.real_source(1.0)], pretrained=True)
 
 
 class Mixed(CellSource):

@@ -278,6 +278,10 @@ class AblationConfig:
     finetune: StageSection = section(
         StageSection,
         "Extra overrides of the runs on real data (real_only, pretrain_finetune, mixed).")
+    from_pretraining: StageSection = section(
+        StageSection,
+        "Extra overrides, after finetune.set, of the runs that start from a pretraining's weights "
+        "(pretrain_finetune), e.g. a lower learning rate than training from scratch wants.")
     matrix: MatrixSection = section(MatrixSection, "Which cells the study runs (rows of its tables).")
     eval: EvalSection = section(EvalSection, "The test pass of every cell.")
     report: ReportSection = section(ReportSection, "What results.md and the plots show.")
