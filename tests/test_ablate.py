@@ -8,6 +8,7 @@ import csv
 import math
 import os
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -541,6 +542,39 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
     text = (study_out / "results.md").read_text()
     assert "## Failed cells" in text and summary.failed[0] in text
     assert os.path.exists(study_out / "plot_real_fraction.png")
+
+
+def test_a_pretraining_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke, tmp_path):
+    out, _, _ = smoke
+    cache = tmp_path / "cache"
+    for folder in [out / "cache" / "synthetic", *(out / "cache").glob("proxy_target-*")]:
+        shutil.copytree(folder, cache / folder.name)  # the smoke study's renders and proxy target
+
+    def run(name: str, epochs: int, *overrides: str) -> Path:
+        """The study's one pretraining job folder after running it."""
+        config = load_config(SMOKE, [f"cache={cache}", "matrix.sources=[synthetic_only]",
+                                     f"pretrain.set=[train.max_steps=null, train.epochs={epochs}]", *overrides])
+        LOG.clear()
+        study = study_run.Study(config, tmp_path / name, name, device="cpu", log=quiet)
+        assert study.run().finished
+        (job,) = {study.planner.pretrain_id(study_cells.pretrain_of(cell, config)) for cell in study.cells}
+        return cache / "pretrain" / job
+
+    def losses(job: Path) -> list[dict]:
+        with open(job / "train" / "train.csv", newline="") as handle:
+            return list(csv.DictReader(handle))
+
+    short = run("short", 1)
+    assert len(losses(short)) == 3  # 6 training renders, batch 2
+    short_losses = losses(short)
+    longer = run("longer", 2)
+    assert any(f"continues {short.name}" in line for line in LOG)
+    assert len(losses(longer)) == 6 and losses(longer)[:3] == short_losses
+    assert read_json(longer / "done.json")["epochs"] == 2
+    assert losses(short) == short_losses  # copied, not moved on
+    # Any other difference (here the seed) starts from scratch.
+    run("reseeded", 2, "matrix.seeds=[1]")
+    assert not any("continues" in line for line in LOG)
 
 
 def test_shards_partition_the_cells_and_keep_pretrainings_together(smoke):

@@ -259,6 +259,30 @@ def test_resume_repeats_the_uninterrupted_losses(rendered, tmp_path):
     assert state_broken["progress"]["finished"] is True
 
 
+def test_a_run_that_hit_its_epoch_cap_resumes_under_a_higher_cap_as_if_it_had_had_it(rendered, tmp_path):
+    # Nothing in the loop depends on the cap (the schedule steps on plateaus), so a run that ended at
+    # its cap is a prefix of a longer one: raising `epochs` and resuming costs only the new epochs.
+    # The schedule must act inside these 3 epochs, so that its state crosses the resume too: in mode
+    # max with patience 0 any validation loss that is not higher halves the rate.
+    settings = ("train.max_steps=null", "scheduler.mode=max", "scheduler.patience=0", "scheduler.factor=0.5")
+    whole = tmp_path / "whole"
+    train(smoke_config(rendered, *settings, "train.epochs=3"), whole, device="cpu", origin="test")
+    extended = tmp_path / "extended"
+    train(smoke_config(rendered, *settings, "train.epochs=2"), extended, device="cpu", origin="test")
+    assert torch.load(extended / "last.pt", weights_only=True)["progress"]["finished"] is True
+    train(smoke_config(rendered, *settings, "train.epochs=3"), extended, resume=True, device="cpu", origin="test")
+
+    assert losses_of(extended) == losses_of(whole) and len(losses_of(whole)) == 6
+    assert read_csv(extended / "val.csv") == read_csv(whole / "val.csv")
+    state_whole = torch.load(whole / "last.pt", weights_only=True)
+    state_extended = torch.load(extended / "last.pt", weights_only=True)
+    assert all(torch.equal(state_whole["model"][k], state_extended["model"][k]) for k in state_whole["model"])
+    assert state_extended["scheduler"] == state_whole["scheduler"]
+    rates = {group["lr"] for group in state_whole["optimizer"]["param_groups"]}
+    assert rates and rates.isdisjoint({5.0e-4, 5.0e-6})  # smoke.yaml's rates were lowered
+    assert state_extended["progress"]["epoch"] == 3
+
+
 def test_resume_with_an_exact_per_batch_mix_repeats_the_losses(rendered, real_root, tmp_path):
     # Renders and real frames 1:1, one of each per batch of 2; 3 steps per epoch, 6 in all.
     settings = ("train.max_steps=null", "train.epochs=2", "data.samples_per_epoch=6", "train.checkpoint_every=2",

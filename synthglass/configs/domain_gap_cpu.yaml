@@ -48,7 +48,8 @@ synthetic:
 base_train: small_cpu.yaml
 set: []
 pretrain:
-  set: []                 # small_cpu.yaml as it is: 800-image epochs, the plateau rule, 30 at most
+  set:                    # small_cpu.yaml's 800-image epochs and plateau rule, with a higher cap: at
+    - train.epochs=80     # its 30 the main pool's validation curve was still rising (README "Pretraining length")
 finetune:
   set:                    # the target's training split is 24 to 216 frames: shorter epochs, and the
     - data.samples_per_epoch=240   # patience and cap that its noisy 24-frame validation needs:

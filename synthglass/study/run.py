@@ -10,9 +10,10 @@ the same test split of the target domain, and the tables and plots that compare 
 
 A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
 (its last.pt), and retries failed cells from scratch. A cell that fails is recorded (error.txt,
-status "failed" in results.csv) and the rest still run. Each cell selects its checkpoint
-(`best.pt`) on a validation split only: pretraining on the renders' validation split, runs with
-real data on the real validation sequences; the test split is read once, by the evaluation.
+status "failed" in results.csv) and the rest still run. A pretraining job that differs from a
+finished one only by a higher `train.epochs` starts from a copy of that run (its first epochs).
+Each cell selects its checkpoint (`best.pt`) on a validation split only: pretraining on the
+renders' validation split, runs with real data on the real validation sequences; the test split is read once, by the evaluation.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pathlib import Path
 import yaml
 
 from synthglass.errors import UserError
-from synthglass.identity import config_digest
+from synthglass.identity import config_digest, differences
 from synthglass.study import cells as study_cells, data as study_data, report as study_report
 from synthglass.study.cells import CellSpec, Planner, PretrainSpec
 from synthglass.study.study_config import AblationConfig, config_to_dict
@@ -196,15 +197,42 @@ class Study:
                 shutil.rmtree(folder / "train", ignore_errors=True)
                 (folder / "error.txt").unlink()
             train = self.planner.pretrain_config(job)
+            identity = self.planner.identity(train)
             write_json_atomic(folder / "job.json",
-                              {"job_id": job_id, "job": asdict(job), "train_config": train})
+                              {"job_id": job_id, "job": asdict(job), "train_config": train, "identity": identity})
             if not (folder / "done.json").is_file():
                 self.log(f"  pretraining {job_id} (shared by every cell that starts from it)")
+                self._continue_shorter_run(folder, identity)
             return self._train(train, folder, None, f"{self.origin} (pretraining {job_id})")
         except Exception as error:
             message = record_error(folder, error)
             self.failed_pretraining[job_id] = message
             raise UserError(f"pretraining {job_id} failed: {message}") from error
+
+    def _continue_shorter_run(self, folder: Path, identity: dict) -> None:
+        """Start a pretraining that has no run yet from the finished run of the longest job that
+        differs from it only by a lower `train.epochs`: nothing in the training loop depends on the
+        cap (the schedule steps on plateaus), so that run is this one's first epochs, and raising a
+        cap costs only the new epochs. The other job's folder is copied, never changed."""
+        if (folder / "train").exists():
+            return
+        shorter = {}  # job folder -> its epoch cap
+        for job_file in sorted((self.cache / "pretrain").glob("*/job.json")):
+            other = job_file.parent
+            saved = _read_json(job_file).get("identity")  # absent in job files of older versions
+            if other == folder or saved is None or not (other / "done.json").is_file():
+                continue
+            changed = differences(saved, identity)
+            if len(changed) == 1 and changed[0][0] == "train.epochs" and changed[0][1] < changed[0][2]:
+                shorter[other] = changed[0][1]
+        if not shorter:
+            return
+        other = max(shorter, key=shorter.get)
+        partial = folder / ".train.copying"
+        shutil.rmtree(partial, ignore_errors=True)
+        shutil.copytree(other / "train", partial)
+        os.replace(partial, folder / "train")
+        self.log(f"  continues {other.name}: the same pretraining with a cap of {shorter[other]} epochs is its start")
 
     def _train(self, train: dict, folder: Path, init: Path | None, origin: str) -> tuple[Path, dict]:
         """Train `train` (placeholder roots) into folder/train unless done.json says it finished;
