@@ -544,34 +544,41 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
     assert os.path.exists(study_out / "plot_real_fraction.png")
 
 
-def test_a_pretraining_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke, tmp_path):
+def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke, tmp_path):
     out, _, _ = smoke
     cache = tmp_path / "cache"
     for folder in [out / "cache" / "synthetic", *(out / "cache").glob("proxy_target-*")]:
         shutil.copytree(folder, cache / folder.name)  # the smoke study's renders and proxy target
 
-    def run(name: str, epochs: int, *overrides: str) -> Path:
-        """The study's one pretraining job folder after running it."""
-        config = load_config(SMOKE, [f"cache={cache}", "matrix.sources=[synthetic_only]",
-                                     f"pretrain.set=[train.max_steps=null, train.epochs={epochs}]", *overrides])
+    def run(name: str, epochs: int, *overrides: str) -> tuple[Path, Path]:
+        """The study's pretraining job folder and its real_only cell folder after running them."""
+        length = f"[train.max_steps=null, train.epochs={epochs}]"
+        config = load_config(SMOKE, [f"cache={cache}", "matrix.sources=[synthetic_only, real_only]",
+                                     "matrix.real_fractions=[1.0]", f"pretrain.set={length}",
+                                     f"finetune.set={length}", *overrides])
         LOG.clear()
-        study = study_run.Study(config, tmp_path / name, name, device="cpu", log=quiet)
-        assert study.run().finished
-        (job,) = {study.planner.pretrain_id(study_cells.pretrain_of(cell, config)) for cell in study.cells}
-        return cache / "pretrain" / job
+        study = study_run.Study(config, tmp_path / "study", name, device="cpu", log=quiet)  # one --out
+        assert len(study.run().finished) == 2
+        (job,) = {study.planner.pretrain_id(study_cells.pretrain_of(cell, config))
+                  for cell in study.cells if cell.source == "synthetic_only"}
+        (cell,) = [study.ids[cell] for cell in study.cells if cell.source == "real_only"]
+        return cache / "pretrain" / job, tmp_path / "study" / "cells" / cell
 
-    def losses(job: Path) -> list[dict]:
-        with open(job / "train" / "train.csv", newline="") as handle:
+    def losses(folder: Path) -> list[dict]:
+        with open(folder / "train" / "train.csv", newline="") as handle:
             return list(csv.DictReader(handle))
 
     short = run("short", 1)
-    assert len(losses(short)) == 3  # 6 training renders, batch 2
-    short_losses = losses(short)
+    before = [losses(folder) for folder in short]
+    assert len(before[0]) == 3  # 6 training renders, batch 2
     longer = run("longer", 2)
-    assert any(f"continues {short.name}" in line for line in LOG)
-    assert len(losses(longer)) == 6 and losses(longer)[:3] == short_losses
-    assert read_json(longer / "done.json")["epochs"] == 2
-    assert losses(short) == short_losses  # copied, not moved on
+    for short_folder, long_folder, short_losses in zip(short, longer, before):
+        assert long_folder.name != short_folder.name
+        assert any(f"continues {short_folder.name}" in line for line in LOG)
+        assert len(losses(long_folder)) == 2 * len(short_losses) and losses(long_folder)[:len(short_losses)] == short_losses
+        assert read_json(long_folder / "done.json")["epochs"] == 2
+        assert losses(short_folder) == short_losses  # copied, not moved on
+        assert read_json(long_folder / "continues.json")["from"] == short_folder.name
     # Any other difference (here the seed) starts from scratch.
     run("reseeded", 2, "matrix.seeds=[1]")
     assert not any("continues" in line for line in LOG)

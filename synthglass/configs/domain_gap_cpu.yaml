@@ -48,13 +48,13 @@ synthetic:
 base_train: small_cpu.yaml
 set: []
 pretrain:
-  set:                    # small_cpu.yaml's 800-image epochs and plateau rule, with a higher cap: at
-    - train.epochs=80     # its 30 the main pool's validation curve was still rising (README "Pretraining length")
+  set:                    # small_cpu.yaml's 800-image epochs and plateau rule, with a higher cap: at its
+    - train.epochs=80     # 30 the validation curve still rose (docs/study/cpu/README.md, "Pretraining length")
 finetune:
   set:                    # the target's training split is 24 to 216 frames: shorter epochs, and the
-    - data.samples_per_epoch=240   # patience and cap that its noisy 24-frame validation needs:
-    - train.stop_patience=8        # at patience 4 and 20 epochs runs stopped on noise after 1,200
-    - train.epochs=40              # images or hit the cap still improving (docs/study/cpu/README.md)
+    - data.samples_per_epoch=240   # patience that its noisy 24-frame validation needs: at patience 4
+    - train.stop_patience=8        # runs stopped on noise after 1,200 images; the cap is only an
+    - train.epochs=80              # upper bound (at 40 one 100 % cell still improved; docs/study/cpu/README.md)
 from_pretraining:
   set:                    # pretrain_finetune only: at the from-scratch rate of 1e-3 fine-tuning lost
     - optim.lr=1.0e-4              # segmentation that the pretraining had; at 1e-4 it kept it and

@@ -10,8 +10,8 @@ the same test split of the target domain, and the tables and plots that compare 
 
 A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
 (its last.pt), and retries failed cells from scratch. A cell that fails is recorded (error.txt,
-status "failed" in results.csv) and the rest still run. A pretraining job that differs from a
-finished one only by a higher `train.epochs` starts from a copy of that run (its first epochs).
+status "failed" in results.csv) and the rest still run. A pretraining or a cell's run that differs
+from a finished one only by a higher `train.epochs` starts from a copy of it (its first epochs).
 Each cell selects its checkpoint (`best.pt`) on a validation split only: pretraining on the
 renders' validation split, runs with real data on the real validation sequences; the test split is read once, by the evaluation.
 """
@@ -54,6 +54,14 @@ def write_json_atomic(path: Path, value) -> None:
 
 def _read_json(path: Path):
     return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _cell_run(record: dict) -> dict:
+    """What decides a cell's own run, from its cell.json: the cell, its training config, the
+    target's folder (named by the target's identity) and the pretraining job it starts from (its id
+    names what that is, pool included)."""
+    return {"cell": record["cell"], "train": record["train_config"], "target": record["target"],
+            "pretrain": (record.get("pretrain") or {}).get("job_id")}
 
 
 @dataclass
@@ -169,6 +177,8 @@ class Study:
         own = self.planner.cell_config(cell)
         if own is not None:  # a run of its own, fine-tuning the pretraining when there is one
             origin = f"{self.origin} (cell {self.ids[cell]})"
+            if not (folder / "done.json").is_file():
+                self._continue_shorter_run(folder, "*/cell.json", _cell_run, "train.train.epochs")
             checkpoint, train_summary = self._train(own, folder, checkpoint, origin)
             info["train_seconds"] = train_summary.get("seconds")
             info["train_steps"] = train_summary.get("steps")
@@ -202,28 +212,33 @@ class Study:
                               {"job_id": job_id, "job": asdict(job), "train_config": train, "identity": identity})
             if not (folder / "done.json").is_file():
                 self.log(f"  pretraining {job_id} (shared by every cell that starts from it)")
-                self._continue_shorter_run(folder, identity)
+                self._continue_shorter_run(folder, "*/job.json", lambda record: record.get("identity"),
+                                           "train.epochs")  # job files of older versions have no identity
             return self._train(train, folder, None, f"{self.origin} (pretraining {job_id})")
         except Exception as error:
             message = record_error(folder, error)
             self.failed_pretraining[job_id] = message
             raise UserError(f"pretraining {job_id} failed: {message}") from error
 
-    def _continue_shorter_run(self, folder: Path, identity: dict) -> None:
-        """Start a pretraining that has no run yet from the finished run of the longest job that
-        differs from it only by a lower `train.epochs`: nothing in the training loop depends on the
-        cap (the schedule steps on plateaus), so that run is this one's first epochs, and raising a
-        cap costs only the new epochs. The other job's folder is copied, never changed."""
+    def _continue_shorter_run(self, folder: Path, records: str, comparable, epochs_key: str) -> None:
+        """Start a run that has none yet from the finished run (done.json) of the longest other job
+        or cell that differs from it only by a lower epoch cap: nothing in the training loop depends
+        on the cap (the schedule steps on plateaus), so that run is this one's first epochs and
+        raising a cap costs only the new epochs (a run the plateau rule stopped stays stopped).
+        `records`: the glob of the other folders' record files (job.json, cell.json), `comparable`:
+        a record -> what must match (None: not comparable), `epochs_key`: the cap's dotted key there.
+        The other folder is copied, never changed; continues.json says which it was."""
         if (folder / "train").exists():
             return
-        shorter = {}  # job folder -> its epoch cap
-        for job_file in sorted((self.cache / "pretrain").glob("*/job.json")):
-            other = job_file.parent
-            saved = _read_json(job_file).get("identity")  # absent in job files of older versions
-            if other == folder or saved is None or not (other / "done.json").is_file():
+        mine = comparable(_read_json(folder / Path(records).name))
+        shorter = {}  # folder -> its epoch cap
+        for record in sorted(folder.parent.glob(records)):
+            other = record.parent
+            if other == folder or not (other / "done.json").is_file():
                 continue
-            changed = differences(saved, identity)
-            if len(changed) == 1 and changed[0][0] == "train.epochs" and changed[0][1] < changed[0][2]:
+            theirs = comparable(_read_json(record))
+            changed = differences(theirs, mine) if theirs is not None and mine is not None else []
+            if len(changed) == 1 and changed[0][0] == epochs_key and changed[0][1] < changed[0][2]:
                 shorter[other] = changed[0][1]
         if not shorter:
             return
@@ -231,8 +246,11 @@ class Study:
         partial = folder / ".train.copying"
         shutil.rmtree(partial, ignore_errors=True)
         shutil.copytree(other / "train", partial)
+        seconds = _read_json(other / "done.json").get("seconds") or 0.0
+        write_json_atomic(folder / "continues.json", {"from": other.name, "epochs": shorter[other],
+                                                      "seconds": seconds})
         os.replace(partial, folder / "train")
-        self.log(f"  continues {other.name}: the same pretraining with a cap of {shorter[other]} epochs is its start")
+        self.log(f"  continues {other.name}: the same run with a cap of {shorter[other]} epochs is its start")
 
     def _train(self, train: dict, folder: Path, init: Path | None, origin: str) -> tuple[Path, dict]:
         """Train `train` (placeholder roots) into folder/train unless done.json says it finished;
@@ -254,6 +272,8 @@ class Study:
             raise UserError(f"{run}: no best.pt (no validation quantity was finite, or there is no "
                             "validation split): the cell has no checkpoint selected on validation data")
         summary = {key: value for key, value in summary.items() if key != "validation"}
+        if (folder / "continues.json").is_file():  # the seconds of the shorter run it started from count
+            summary["seconds"] += _read_json(folder / "continues.json")["seconds"]
         write_json_atomic(done, summary)
         return best, summary
 
