@@ -13,7 +13,8 @@ A rerun skips finished cells (their metrics.json exists), resumes a run that was
 status "failed" in results.csv) and the rest still run. A pretraining or a cell's run that differs
 from a finished one only by a higher `train.epochs` starts from a copy of it (its first epochs).
 Each cell selects its checkpoint (`best.pt`) on a validation split only: pretraining on the
-renders' validation split, runs with real data on the real validation sequences; the test split is read once, by the evaluation.
+renders' validation split, runs with real data on the real validation sequences; the test split
+is read once, by the evaluation.
 """
 
 from __future__ import annotations
@@ -230,14 +231,17 @@ class Study:
         The other folder is copied, never changed; continues.json says which it was."""
         if (folder / "train").exists():
             return
+        (folder / "continues.json").unlink(missing_ok=True)  # from a failed attempt: it starts over
         mine = comparable(_read_json(folder / Path(records).name))
+        if mine is None:
+            return
         shorter = {}  # folder -> its epoch cap
         for record in sorted(folder.parent.glob(records)):
             other = record.parent
             if other == folder or not (other / "done.json").is_file():
                 continue
             theirs = comparable(_read_json(record))
-            changed = differences(theirs, mine) if theirs is not None and mine is not None else []
+            changed = differences(theirs, mine) if theirs is not None else []
             if len(changed) == 1 and changed[0][0] == epochs_key and changed[0][1] < changed[0][2]:
                 shorter[other] = changed[0][1]
         if not shorter:
