@@ -21,7 +21,7 @@ from synthglass.engine import data as engine_data
 from synthglass.engine import train_config
 from synthglass.engine.evaluate import METRIC_NAMES
 from synthglass.errors import UserError
-from synthglass.formats import gs3d
+from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
 from synthglass.study import cells as study_cells
 from synthglass.study import data as study_data
@@ -411,6 +411,10 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     for name in ("curves_pretrain.png", "curves_target.png"):  # one line per run of the first seed
         assert_png(out / name)
         assert f"({name})" in text
+    pools = list((out / "cache" / "synthetic").glob("*/pool"))
+    rendered = config.proxy_target.n + sum(len(native.list_samples(pool)) for pool in pools)
+    spent = re.search(rf"renders: {rendered} samples, ([0-9.]+) (s|min|h) of render worker time", text)
+    assert len(pools) == 1 and spent and float(spent.group(1)) > 0  # the proxy's run and the pool's
 
 
 def test_constant_depth_predictor_puts_every_pixel_at_that_depth():

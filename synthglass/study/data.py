@@ -147,6 +147,19 @@ def link_view(pool: Path, view: Path, n: int) -> None:
     os.replace(temporary, view)
 
 
+def render_seconds(runs: list[Path]) -> tuple[int, float]:
+    """(samples, seconds) rendered into the run folders `runs` so far: the samples their manifests
+    list and the sum of those samples' stage timings. The sum is worker time: with two workers,
+    wall time is about half of it when nothing else runs beside them."""
+    samples, seconds = 0, 0.0
+    for run in runs:
+        if run.is_dir():
+            for record in native.read_manifests(run).finished.values():
+                samples += 1
+                seconds += sum(float(value) for value in (record.get("timings") or {}).values())
+    return samples, seconds
+
+
 # ----------------------------------------------------------------------------- the target domain
 
 
@@ -155,6 +168,11 @@ def proxy_identity(config: AblationConfig) -> dict:
     return {"family": family_data(proxy.family, proxy.changes, members=proxy.members), "n": proxy.n, "seed": proxy.seed,
             "test_fraction": proxy.test_fraction, "frames_per_sequence": proxy.frames_per_sequence,
             "render": proxy.render.identity()}
+
+
+def proxy_render_folder(identity: dict, cache: Path) -> Path:
+    """The render run of the proxy target whose identity is `identity`."""
+    return cache / f"proxy_target-{config_digest(identity, 8)}" / "render"
 
 
 def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = True) -> Path:
@@ -199,9 +217,8 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
     from synthglass.formats.export_gs3d import export_run
 
     proxy = config.proxy_target
-    folder = cache / f"proxy_target-{config_digest(identity, 8)}"
     family_file = family_config.write_derived_family(cache / "families", "proxy_target", identity["family"])
-    render = folder / "render"
+    render = proxy_render_folder(identity, cache)
     render_run(family_file, render, proxy.n, proxy.seed, proxy.render)
     assembling = root.with_name(f".{root.name}.{os.getpid()}.tmp")
     shutil.rmtree(assembling, ignore_errors=True)

@@ -383,10 +383,14 @@ class Study:
         if pending:
             study.notes += [f"{len(pending)} cell(s) have not run yet.", ""]
         seconds = sum(row.info.get(key) or 0.0 for row in rows for key in ("train_seconds", "eval_seconds"))
+        rendered, render_time = study_data.render_seconds(self.render_runs())
         study.notes += [f"Cells: {len(rows) - len(failed) - len(pending)} finished, {len(failed)} failed, "
                         f"{len(pending)} pending. Measured time: training and evaluation of the cells "
                         f"{_duration(seconds)}, pretraining runs (each counted once) "
-                        f"{_duration(self._pretrain_seconds())}; renders not included."]
+                        f"{_duration(self._pretrain_seconds())}; renders: {rendered} samples, "
+                        f"{_duration(render_time)} of render worker time (the sum of their "
+                        "per-sample times: with nothing beside them, wall time is that over the "
+                        "number of workers)."]
         md = study_report.render_markdown(study, list(self.config.report.table_metrics), metrics, plots)
         study_report.write_markdown(self.out / "results.md", md)
         return outputs
@@ -425,6 +429,15 @@ class Study:
                 batch = self.planner.finetune_base["data"]["batch_size"]
                 target[cell.label()] = study_report.validation_curve(run / "val.csv", batch)
         return {"curves_pretrain": pretrain, "curves_target": target}
+
+    def render_runs(self) -> list[Path]:
+        """The render run folders of this study: the proxy target's and each synthetic pool the
+        cells train on."""
+        runs = []
+        if self.config.is_proxy and self.config.proxy_target is not None:
+            runs.append(study_data.proxy_render_folder(study_data.proxy_identity(self.config), self.cache))
+        knobs = sorted({cell.knob or "" for cell in self.cells if cell.synthetic_size is not None})
+        return runs + [self.sets.pool_folder(knob or None) / "pool" for knob in knobs]
 
     def _pretrain_seconds(self) -> float:
         """Training time of this study's finished pretraining jobs, each counted once."""
