@@ -436,8 +436,9 @@ class Study:
         runs = []
         if self.config.is_proxy and self.config.proxy_target is not None:
             runs.append(study_data.proxy_render_folder(study_data.proxy_identity(self.config), self.cache))
-        knobs = sorted({cell.knob or "" for cell in self.cells if cell.synthetic_size is not None})
-        return runs + [self.sets.pool_folder(knob or None) / "pool" for knob in knobs]
+        pools = {self.sets.pool_folder(cell.knob) / "pool" for cell in self.cells
+                 if cell.synthetic_size is not None}
+        return runs + sorted(pools)
 
     def _pretrain_seconds(self) -> float:
         """Training time of this study's finished pretraining jobs, each counted once."""
