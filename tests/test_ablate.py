@@ -53,6 +53,8 @@ def test_config_errors_name_the_file_and_the_key(tmp_path):
         load_config(SMOKE, ["matrix.knobs=[no_such_knob]"])
     with pytest.raises(UserError, match=r"mix_ratio = 1\.5"):
         load_config(SMOKE, ["matrix.mix_ratio=1.5"])
+    with pytest.raises(UserError, match=r"report\.hardest_groups = -1"):
+        load_config(SMOKE, ["report.hardest_groups=-1"])
 
 
 def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):
@@ -330,6 +332,50 @@ def test_csv_holds_every_cell_and_metric(tmp_path):
     assert float(read[0]["iou"]) == pytest.approx(0.59)
 
 
+def cell_with_groups(source: str, seed: int, groups: dict[str, tuple[float, float, int, int]]):
+    """A finished cell with per-test-group (iou, abs_rel, images, depth_images)."""
+    test_groups = {name: {"iou": iou, "abs_rel": abs_rel, "images": n, "depth_images": depth_n}
+                   for name, (iou, abs_rel, n, depth_n) in groups.items()}
+    return study_report.CellRow(f"{source}-{seed}", source, source, seed, real_fraction=1.0,
+                                status="finished", test_groups=test_groups)
+
+
+def test_hardest_test_groups_and_the_rest_are_pooled_over_their_images(tmp_path):
+    # "far" has 4 images, 2 with depth; "near" 1 image; "easy" 5 images, all with depth.
+    rows = [cell_with_groups("real_only", 0, {"far": (0.2, 2.0, 4, 2), "near": (0.5, 0.9, 1, 1),
+                                             "easy": (0.8, 0.2, 5, 5)}),
+            cell_with_groups("real_only", 1, {"far": (0.4, 3.0, 4, 2), "near": (0.7, 0.7, 1, 1),
+                                             "easy": (0.6, 0.4, 5, 5)}),
+            cell_with_groups("synthetic_only", 0, {"far": (0.3, 1.0, 4, 2), "near": (0.1, 0.5, 1, 1),
+                                                  "easy": (0.9, 0.1, 5, 5)})]
+    groups = study_report.group_rows(rows)
+    both = [groups["real_only"], groups["synthetic_only"]]
+    assert study_report.hardest_test_groups(both, "abs_rel", 2) == ["far", "near"]  # means 2.0, 0.7, 0.23
+    assert study_report.hardest_test_groups(both, "iou", 1) == ["far"]  # means 0.3, 0.43, 0.77
+    # Depth metrics weigh a group by its images with depth, segmentation ones by all its images.
+    assert study_report.pooled(rows[0], "abs_rel", ["far", "easy"]) == pytest.approx((2 * 2.0 + 5 * 0.2) / 7)
+    assert study_report.pooled(rows[0], "iou", ["far", "easy"]) == pytest.approx((4 * 0.2 + 5 * 0.8) / 9)
+    assert math.isnan(study_report.pooled(rows[0], "abs_rel", ["missing"]))
+    described = [(["real only"], groups["real_only"]), (["zero-shot"], groups["synthetic_only"])]
+    table = study_report.hardest_groups_table(described, ["source"], "abs_rel", 1).splitlines()
+    assert table[0] == "| source | far (2) | rest (6) | all (8) |"
+    cells = [cell.strip() for cell in table[2].strip("|").split("|")]
+    rest = [(1 * 0.9 + 5 * 0.2) / 6, (1 * 0.7 + 5 * 0.4) / 6]
+    spread = float(np.std(rest, ddof=1))
+    assert cells[1] == f"2.500 ± {float(np.std([2.0, 3.0], ddof=1)):.3f}"
+    assert cells[2] == f"{np.mean(rest):.3f} ± {spread:.3f}"
+    study = study_report.Study("Study", "real data", False, sources=list(groups.values()), hardest_groups=1)
+    text = study_report.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
+    assert "## Hardest test groups" in text and "### Abs. Rel. ↓" in text and "### IoU ↑" in text
+    study.hardest_groups = 0
+    assert "Hardest test groups" not in study_report.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
+    study_report.write_group_csv(tmp_path / "groups.csv", rows, ["iou", "abs_rel"])
+    with open(tmp_path / "groups.csv", newline="") as handle:
+        read = list(csv.DictReader(handle))
+    assert len(read) == 9 and {r["test_group"] for r in read} == {"far", "near", "easy"}
+    assert float(read[0]["abs_rel"]) == 0.2 and read[0]["depth_images"] == "5"  # sorted: easy first
+
+
 def assert_png(path: Path) -> None:
     assert path.is_file() and path.stat().st_size > 5000
     image = np.asarray(Image.open(path).convert("RGB"))
@@ -415,6 +461,27 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     rendered = config.proxy_target.n + sum(len(native.list_samples(pool)) for pool in pools)
     spent = re.search(rf"renders: {rendered} samples, ([0-9.]+) (s|min|h) of render worker time", text)
     assert len(pools) == 1 and spent and float(spent.group(1)) > 0  # the proxy's run and the pool's
+
+
+def test_smoke_per_group_scores_pool_back_to_the_whole_test_split(smoke):
+    out, config, _ = smoke
+    with open(out / "results_by_group.csv", newline="") as handle:
+        by_group = list(csv.DictReader(handle))
+    rows = [row for row in read_results(out) if not row["source"].startswith("baseline:")]
+    sequences = {path.name for path in (out / "cache").glob("proxy_target-*/gs3d/test/*")}
+    assert len(sequences) >= 2 and len(by_group) == len(rows) * len(sequences)
+    for row in rows:
+        mine = [r for r in by_group if r["cell_id"] == row["cell_id"]]
+        assert {r["test_group"] for r in mine} == sequences
+        assert sum(int(r["images"]) for r in mine) == int(row["test_images"])
+        for metric, weight in (("iou", "images"), ("abs_rel", "depth_images")):
+            pooled = sum(float(r[metric]) * int(r[weight]) for r in mine) / sum(int(r[weight]) for r in mine)
+            assert pooled == pytest.approx(float(row[metric]), rel=1e-6), (row["cell_id"], metric)
+    text = (out / "results.md").read_text()
+    hardest = table_lines(text, "### Abs. Rel. ↓")
+    assert len(hardest) - 2 == len(rows) // len(config.matrix.seeds)  # one line per cell configuration
+    depth_images = sum(int(r["depth_images"]) for r in by_group if r["cell_id"] == rows[0]["cell_id"])
+    assert hardest[0][-1] == f"all ({depth_images})"
 
 
 def test_constant_depth_predictor_puts_every_pixel_at_that_depth():

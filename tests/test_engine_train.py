@@ -181,6 +181,12 @@ def test_eval_writes_every_metric_overall_and_per_sequence(pretrained, real_root
     # The overall mean is the mean over images (one per sequence here).
     iou = [report["groups"][g]["segmentation"]["iou"] for g in ("atrium", "stairs")]
     assert report["overall"]["segmentation"]["iou"] == pytest.approx(sum(iou) / 2)
+    per_image = {record["group"]: record for record in report["per_image"]}
+    assert len(report["per_image"]) == 2 and set(per_image) == {"atrium", "stairs"}
+    for group in ("atrium", "stairs"):
+        assert per_image[group]["iou"] == pytest.approx(report["groups"][group]["segmentation"]["iou"])
+        assert per_image[group]["abs_rel"] == pytest.approx(report["groups"][group]["depth"]["abs_rel"])
+        assert per_image[group]["name"].startswith(f"test/{group}/")
 
 
 def test_eval_on_renders_groups_by_scene_family(pretrained, rendered, tmp_path):

@@ -8,7 +8,8 @@ import warnings
 from pathlib import Path
 
 NAME = "eval"
-HELP = "evaluate a checkpoint on a render run or GS3D root: all metrics, overall and per family/sequence"
+HELP = ("evaluate a checkpoint on a render run or GS3D root: all metrics, overall, per family/sequence "
+        "and per image")
 FEW_IMAGES = 10
 """Below this many images a mean metric is an anecdote, not a result: eval warns."""
 

@@ -187,7 +187,8 @@ def training_size(payload: dict, path) -> tuple[int, int]:
 def evaluate_checkpoint(ckpt: Path, data_dir: Path, split: str = "test", batch_size: int = 2,
                         workers: int = 0, device: str = "auto", amp: str = "off") -> dict:
     """The eval report of a checkpoint on one split of a render run or GS3D root: every metric of
-    `synthglass.engine.metrics`, overall and per scene family (renders) or sequence (GS3D)."""
+    `synthglass.engine.metrics`, overall, per scene family (renders) or sequence (GS3D), and per
+    image (`per_image`, flat metric names, to find the frames a mean hides)."""
     if split not in ("train", "val", "test", "all"):
         raise UserError(f"--split {split}: allowed train, val, test, all")
     context = distributed.setup(device)
@@ -222,6 +223,8 @@ def evaluate_checkpoint(ckpt: Path, data_dir: Path, split: str = "test", batch_s
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "overall": nested(mean_metrics(records), records),
         "groups": {group: nested(mean_metrics(items), items) for group, items in sorted(by_group.items())},
+        "per_image": [{"name": record["name"], "group": record["group"],
+                       **{name: record[name] for name in METRIC_NAMES if name in record}} for record in records],
     }
 
 
@@ -230,6 +233,8 @@ def write_report(report: dict, path: Path) -> None:
     def clean(value):
         if isinstance(value, dict):
             return {key: clean(item) for key, item in value.items()}
+        if isinstance(value, list):
+            return [clean(item) for item in value]
         if isinstance(value, float) and not math.isfinite(value):
             return None
         return value

@@ -1,6 +1,7 @@
-"""The outputs of a domain-gap study: results.csv (one row per cell and seed), results.md (tables
-like the paper's, mean ± standard deviation over seeds, the best value per column in bold) and
-PNG plots (metric vs real fraction, vs synthetic size, knob contributions).
+"""The outputs of a domain-gap study: results.csv (one row per cell and seed), results_by_group.csv
+(the same per test group), results.md (tables like the paper's, mean ± standard deviation over
+seeds, the best value per column in bold; the hardest test groups) and PNG plots (metric vs real
+fraction, vs synthetic size, knob contributions).
 
 Everything here works on plain row dicts (`CellRow`), so it is tested with made-up metrics.
 """
@@ -19,6 +20,8 @@ from synthglass.study.sources import title as source_title
 
 LOWER_IS_BETTER = frozenset({"seg_mae", "ber", "abs_rel", "depth_mae", "rmse"})
 """Flat metric names (engine.evaluate.METRIC_NAMES) where smaller is better."""
+DEPTH_METRICS = frozenset({"abs_rel", "depth_mae", "rmse", "delta1", "delta2", "delta3"})
+"""Flat metric names that are means over the images with a depth label (the rest: over all images)."""
 METRIC_TITLES = {"iou": "IoU", "f1": "F1", "fbeta": "max F_beta", "seg_mae": "MAE (seg)", "ber": "BER",
                  "abs_rel": "Abs. Rel.", "depth_mae": "MAE (depth)", "rmse": "RMSE", "delta1": "δ1",
                  "delta2": "δ2", "delta3": "δ3"}
@@ -45,6 +48,9 @@ class CellRow:
     metrics: dict[str, float] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
     """train_steps, train_seconds, pretrain_seconds, eval_seconds, test_images, checkpoint, config."""
+    test_groups: dict[str, dict[str, float]] = field(default_factory=dict)
+    """Per test group of the eval report (a GS3D sequence, a render family): the flat metrics, and
+    "images" and "depth_images" (how many images each kind of metric is a mean over)."""
 
 
 def _text(value) -> str:
@@ -68,6 +74,29 @@ def write_csv(path: Path, rows: list[CellRow], metric_names: list[str], target: 
         finished = row.status == "finished"
         writer.writerow([_text(base.get(name)) for name in CSV_FIELDS]
                         + [_text(row.metrics.get(name)) if finished else "" for name in metric_names])
+    _write_text(path, buffer.getvalue())
+
+
+GROUP_CSV_FIELDS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off",
+                    "mix_ratio", "seed", "test_group", "images", "depth_images")
+
+
+def write_group_csv(path: Path, rows: list[CellRow], metric_names: list[str]) -> None:
+    """results_by_group.csv: one row per finished cell and test group, every metric."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(list(GROUP_CSV_FIELDS) + list(metric_names))
+    for row in rows:
+        if row.status != "finished":
+            continue
+        for name, scores in sorted(row.test_groups.items()):
+            base = {"cell_id": row.cell_id, "group_id": row.group_id, "source": row.source,
+                    "real_fraction": row.real_fraction, "synthetic_size": row.synthetic_size,
+                    "knob_off": row.knob_off, "mix_ratio": row.mix_ratio, "seed": row.seed,
+                    "test_group": name, "images": scores.get("images"),
+                    "depth_images": scores.get("depth_images")}
+            writer.writerow([_text(base[field]) for field in GROUP_CSV_FIELDS]
+                            + [_text(scores.get(metric)) for metric in metric_names])
     _write_text(path, buffer.getvalue())
 
 
@@ -133,15 +162,81 @@ def contributions(all_on: Group, knob_off: Group, metric: str) -> list[float]:
     return [v for v in values if not math.isnan(v)]
 
 
-def contribution(all_on: Group, knob_off: Group, metric: str) -> tuple[float, float]:
-    """(mean, sample standard deviation) over seeds of `contributions`; nan when undefined."""
-    values = contributions(all_on, knob_off, metric)
+def mean_and_spread(values: list[float]) -> tuple[float, float]:
+    """(mean, sample standard deviation) of the values that are not nan; nan when undefined."""
+    values = [v for v in values if not math.isnan(v)]
     if not values:
         return math.nan, math.nan
     mean = sum(values) / len(values)
     if len(values) < 2:
         return mean, math.nan
     return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+
+
+def contribution(all_on: Group, knob_off: Group, metric: str) -> tuple[float, float]:
+    """(mean, sample standard deviation) over seeds of `contributions`; nan when undefined."""
+    return mean_and_spread(contributions(all_on, knob_off, metric))
+
+
+# ----------------------------------------------------------------------------- test groups
+
+
+def _images_of(scores: dict[str, float], metric: str) -> float:
+    return scores.get("depth_images" if metric in DEPTH_METRICS else "images") or 0
+
+
+def pooled(row: CellRow, metric: str, test_groups: list[str]) -> float:
+    """`metric` over the test images of `test_groups` (each group's value weighted by its images, as
+    the overall value is a mean over images); nan when none of them has a value."""
+    total = weight = 0.0
+    for name in test_groups:
+        scores = row.test_groups.get(name, {})
+        value, images = scores.get(metric, math.nan), _images_of(scores, metric)
+        if images and not math.isnan(value):
+            total, weight = total + images * value, weight + images
+    return total / weight if weight else math.nan
+
+
+def hardest_test_groups(groups: list[Group], metric: str, count: int) -> list[str]:
+    """The `count` test groups with the worst mean of `metric` over every finished cell of `groups`
+    (worst first; ties by name)."""
+    values: dict[str, list[float]] = {}
+    for group in groups:
+        for row in group.finished:
+            for name, scores in row.test_groups.items():
+                value = scores.get(metric, math.nan)
+                if not math.isnan(value):
+                    values.setdefault(name, []).append(value)
+    means = {name: sum(v) / len(v) for name, v in values.items()}
+    sign = -1.0 if metric in LOWER_IS_BETTER else 1.0
+    return sorted(means, key=lambda name: (sign * means[name], name))[:count]
+
+
+def hardest_groups_table(described: list[tuple[list[str], Group]], headers: list[str], metric: str,
+                         count: int) -> str:
+    """One row per group that has per-test-group scores; columns: its `count` hardest test groups
+    on `metric`, the rest of the test split pooled, and the whole split; mean ± std over seeds.
+    Empty when no group has per-test-group scores."""
+    described = [(cells, g) for cells, g in described if any(row.test_groups for row in g.finished)]
+    hardest = hardest_test_groups([g for _, g in described], metric, count)
+    if not hardest:
+        return ""
+    counts: dict[str, int] = {}  # the images behind each test group's value (the same in every cell)
+    for _, group in described:
+        for row in group.finished:
+            for name, scores in row.test_groups.items():
+                counts.setdefault(name, int(_images_of(scores, metric)))
+    every = sorted(counts)
+    rest = [name for name in every if name not in hardest]
+    columns = [f"{name} ({counts[name]})" for name in hardest]
+    columns += [f"rest ({sum(counts[n] for n in rest)})", f"all ({sum(counts.values())})"]
+    lines = ["| " + " | ".join(headers + columns) + " |",
+             "| " + " | ".join(["---"] * len(headers) + ["---:"] * len(columns)) + " |"]
+    for cells, group in described:
+        values = [mean_and_spread([pooled(row, metric, names) for row in group.finished])
+                  for names in [[name] for name in hardest] + [rest, every]]
+        lines.append("| " + " | ".join(cells + [format_value(m, s, metric) for m, s in values]) + " |")
+    return "\n".join(lines)
 
 
 # ----------------------------------------------------------------------------- tables
@@ -212,6 +307,8 @@ class Study:
     knobs: list[tuple[str, Group, Group | None]] = field(default_factory=list)
     """Rows of the leave-one-out table: (source, group, the source's group with every knob on)."""
     notes: list[str] = field(default_factory=list)
+    hardest_groups: int = 0
+    """Test groups per plot metric in the hardest-test-groups section (0: no section)."""
 
 
 def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[str],
@@ -267,6 +364,24 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
         lines.append("")
         if "knobs" in plots:
             lines += [f"![knob contributions]({plots['knobs']})", ""]
+    tables = []
+    if study.hardest_groups > 0:
+        described = [([source_title(g.source), _fraction_text(g.real_fraction), _size_text(g.synthetic_size)],
+                      g) for g in study.sources]
+        headers = ["source", "real data", "synthetic images"]
+        tables = [(metric, hardest_groups_table(described, headers, metric, study.hardest_groups))
+                  for metric in plot_metrics]
+        tables = [(metric, table) for metric, table in tables if table]
+    if tables:
+        lines += ["## Hardest test groups", "",
+                  "The test groups (sequences of a GS3D target, scene families of a render run) where the "
+                  "cells of the first table score worst, per plot metric; mean ± standard deviation over "
+                  "seeds. `rest` pools the other test images and `all` is the whole test split (the "
+                  "first table's value); the image count of each column is in brackets. A gap between "
+                  "two rows that one group carries is a gap on those images only.", ""]
+        for metric, table in tables:
+            arrow = "↓" if metric in LOWER_IS_BETTER else "↑"
+            lines += [f"### {METRIC_TITLES.get(metric, metric)} {arrow}", "", table, ""]
     if "sheet" in plots:
         lines += ["## Test predictions", "", "The first test frames of the target: RGB, ground truth, and "
                   "the glass and plane depth each cell predicts (first seed).", "", f"![contact sheet]({plots['sheet']})",

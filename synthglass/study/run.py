@@ -295,6 +295,9 @@ class Study:
                 record = _read_json(folder / "metrics.json")
                 row.status, row.metrics = "finished", record["metrics"]
                 row.info.update(record.get("info", {}), checkpoint=record.get("checkpoint"))
+                row.test_groups = {name: {**flat_metrics(scores), "images": scores["images"],
+                                          "depth_images": scores.get("depth_images", 0)}
+                                   for name, scores in record["eval"]["groups"].items()}
             elif (folder / "error.txt").is_file():
                 row.status = "failed"
                 row.error = (folder / "error.txt").read_text(encoding="utf-8").splitlines()[0]
@@ -330,13 +333,15 @@ class Study:
         rows = self.rows()
         target = self.config.target_label
         study_report.write_csv(self.out / "results.csv", rows + baseline_rows, list(METRIC_NAMES), target)
+        study_report.write_group_csv(self.out / "results_by_group.csv", rows, list(METRIC_NAMES))
         groups = study_report.group_rows(rows + baseline_rows)
 
         def group_of(cells: list[CellSpec]) -> study_report.Group:
             return groups[self.groups[cells[0]]]
 
         title = "Domain-gap study" + (f" on the {target}" if self.config.is_proxy else " on real data")
-        study = study_report.Study(title=title, target=target, is_proxy=self.config.is_proxy)
+        study = study_report.Study(title=title, target=target, is_proxy=self.config.is_proxy,
+                                   hardest_groups=self.config.report.hardest_groups)
         study.sources = [group_of(cells) for cells in self.tables["sources"]]
         study.sources += list(study_report.group_rows(baseline_rows).values())
         study.scale = [group_of(cells) for cells in self.tables["scale"]]
@@ -347,7 +352,8 @@ class Study:
                 baselines[group.source] = group
             study.knobs.append((group.source, group, baselines.get(group.source)))
         metrics = list(self.config.report.plot_metrics)
-        outputs = {"csv": str(self.out / "results.csv"), "md": str(self.out / "results.md")}
+        outputs = {"csv": str(self.out / "results.csv"), "group_csv": str(self.out / "results_by_group.csv"),
+                   "md": str(self.out / "results.md")}
         plots = {}
         knob_pairs = [(s, g, b) for s, g, b in study.knobs if g.knob_off is not None and b is not None]
         drawn = (("real_fraction", study_report.plot_real_fraction, study.sources),
