@@ -297,7 +297,7 @@ class Study:
                 row.info.update(record.get("info", {}), checkpoint=record.get("checkpoint"))
                 row.test_groups = {name: {**flat_metrics(scores), "images": scores["images"],
                                           "depth_images": scores.get("depth_images", 0)}
-                                   for name, scores in record["eval"]["groups"].items()}
+                                   for name, scores in record.get("eval", {}).get("groups", {}).items()}
             elif (folder / "error.txt").is_file():
                 row.status = "failed"
                 row.error = (folder / "error.txt").read_text(encoding="utf-8").splitlines()[0]
