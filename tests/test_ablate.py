@@ -376,6 +376,16 @@ def test_hardest_test_groups_and_the_rest_are_pooled_over_their_images(tmp_path)
     assert float(read[0]["abs_rel"]) == 0.2 and read[0]["depth_images"] == "5"  # sorted: easy first
 
 
+def test_the_hardest_sheet_takes_each_metrics_hardest_groups_rank_by_rank():
+    # abs_rel is worst on a, then b, then c; iou is worst on c, then b, then a.
+    scores = {"a": (0.9, 3.0, 1, 1), "b": (0.5, 2.0, 1, 1), "c": (0.1, 1.0, 1, 1)}
+    rows = [cell_with_groups("real_only", 0, scores)]
+    groups = list(study_report.group_rows(rows).values())
+    assert study_report.sheet_test_groups(groups, ["abs_rel", "iou"], 2) == ["a", "c", "b"]
+    assert study_report.sheet_test_groups(groups, ["abs_rel", "iou"], 1) == ["a", "c"]
+    assert study_report.sheet_test_groups(groups, ["abs_rel"], 0) == []
+
+
 def assert_png(path: Path) -> None:
     assert path.is_file() and path.stat().st_size > 5000
     image = np.asarray(Image.open(path).convert("RGB"))
@@ -454,6 +464,8 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     assert "(contact_sheet.png)" in text  # real_only beside pretrain_finetune at 50 %
     sheet = np.asarray(Image.open(out / "contact_sheet.png").convert("RGB"))
     assert sheet.shape[1] > 7 * 160 and len(np.unique(sheet.reshape(-1, 3), axis=0)) > 100
+    assert_png(out / "contact_sheet_hardest.png")  # the frames of the hardest test groups
+    assert "(contact_sheet_hardest.png)" in text.split("## Hardest test groups", 1)[1].split("\n## ", 1)[0]
     for name in ("curves_pretrain.png", "curves_target.png"):  # one line per run of the first seed
         assert_png(out / name)
         assert f"({name})" in text

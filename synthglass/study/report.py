@@ -212,6 +212,18 @@ def hardest_test_groups(groups: list[Group], metric: str, count: int) -> list[st
     return sorted(means, key=lambda name: (sign * means[name], name))[:count]
 
 
+def sheet_test_groups(groups: list[Group], metrics: list[str], count: int) -> list[str]:
+    """The hardest test groups of every metric, taken rank by rank across the metrics (the hardest
+    of each, then the second hardest of each, ...), each once: the groups a contact sheet shows."""
+    ranked = [hardest_test_groups(groups, metric, count) for metric in metrics]
+    chosen: list[str] = []
+    for rank in range(count):
+        for names in ranked:
+            if rank < len(names) and names[rank] not in chosen:
+                chosen.append(names[rank])
+    return chosen
+
+
 def hardest_groups_table(described: list[tuple[list[str], Group]], headers: list[str], metric: str,
                          count: int) -> str:
     """One row per group that has per-test-group scores; columns: its `count` hardest test groups
@@ -382,6 +394,10 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
         for metric, table in tables:
             arrow = "↓" if metric in LOWER_IS_BETTER else "↑"
             lines += [f"### {METRIC_TITLES.get(metric, metric)} {arrow}", "", table, ""]
+        if "sheet_hardest" in plots:
+            lines += ["The frames of these groups (the hardest of each metric first), predicted by the "
+                      "cells of the contact sheet below:", "",
+                      f"![hardest test groups]({plots['sheet_hardest']})", ""]
     if "sheet" in plots:
         lines += ["## Test predictions", "", "The first test frames of the target: RGB, ground truth, and "
                   "the glass and plane depth each cell predicts (first seed).", "", f"![contact sheet]({plots['sheet']})",

@@ -39,7 +39,8 @@ from synthglass.study.study_config import AblationConfig, config_to_dict
 CELL_FORMAT = "synthglass-ablation-cell/1"
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
               "knobs": "plot_knobs.png", "curves_pretrain": "curves_pretrain.png",
-              "curves_target": "curves_target.png", "sheet": "contact_sheet.png"}
+              "curves_target": "curves_target.png", "sheet": "contact_sheet.png",
+              "sheet_hardest": "contact_sheet_hardest.png"}
 
 
 def write_json_atomic(path: Path, value) -> None:
@@ -381,6 +382,15 @@ class Study:
             prediction_sheet(self.out / PLOT_FILES["sheet"], self.target, sheet, self.config.report.sheet_frames)
             plots["sheet"] = PLOT_FILES["sheet"]
             outputs["sheet"] = str(self.out / PLOT_FILES["sheet"])
+            hardest = study_report.sheet_test_groups(study.sources, metrics, study.hardest_groups)
+            path = self.out / PLOT_FILES["sheet_hardest"]
+            if hardest:
+                prediction_sheet(path, self.target, sheet, self.config.report.sheet_frames,
+                                 test_groups=hardest)
+                plots["sheet_hardest"] = PLOT_FILES["sheet_hardest"]
+                outputs["sheet_hardest"] = str(path)
+            elif path.is_file():
+                path.unlink()
         failed = [row for row in rows if row.status == "failed"]
         pending = [row for row in rows if row.status == "pending"]
         if failed:
