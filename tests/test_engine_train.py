@@ -189,6 +189,23 @@ def test_eval_writes_every_metric_overall_and_per_sequence(pretrained, real_root
         assert per_image[group]["name"].startswith(f"test/{group}/")
 
 
+def test_depth_ratio_benchmark_splits_frames_by_distance(pretrained, real_root, tmp_path):
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "depth_ratio.py"
+    table = tmp_path / "ratio.md"
+    command = [sys.executable, str(script), f"{pretrained / 'best.pt'}=pretrained", "--data", str(real_root),
+               "--near", "1000", "--md", str(table)]
+    assert subprocess.run(command, capture_output=True, timeout=300).returncode == 0
+    row = [cell.strip() for cell in table.read_text().splitlines()[2].strip("|").split("|")]
+    counts = [int(cell.rsplit("(", 1)[1].rstrip(")")) for cell in row[1:]]
+    # Both test frames have glass depth (a frame counts where some predicted depth is positive),
+    # and every pane is nearer than 1 km.
+    assert row[0] == "pretrained" and counts[0] <= 2 and counts == [counts[0], counts[0], 0]
+    assert row[3] == "– (0)" and (counts[0] == 0 or float(row[1].split()[0]) > 0)
+    missing = subprocess.run([sys.executable, str(script), str(tmp_path / "nope.pt"), "--data",
+                              str(real_root)], capture_output=True, text=True, timeout=300)
+    assert missing.returncode == 2 and "checkpoint not found" in missing.stderr
+
+
 def test_eval_on_renders_groups_by_scene_family(pretrained, rendered, tmp_path):
     report_path = tmp_path / "eval.json"
     assert main(["eval", "--ckpt", str(pretrained / "best.pt"), "--data", str(rendered), "--split", "all",
