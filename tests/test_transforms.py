@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from synthglass.data import transforms
@@ -83,11 +83,30 @@ def test_flip_keeps_depth_equal_to_plane_depth_under_flipped_K(horizontal):
     np.testing.assert_allclose(twice["K"].numpy(), sample["K"].numpy(), rtol=1e-7)
 
 
+def _float32_depth_rtol(plane_map: np.ndarray, K: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """Per-pixel relative tolerance of a depth recomputed from float32 angles, offset and K.
+
+    z = -d / (n . r) with r = K^-1 [u, v, 1]: rounding the inputs to float32 moves n . r by about
+    eps * ((|t1| + |t2|) |r| + (u + |cx|) / fx + (v + |cy|) / fy), i.e. z by that much over
+    |n . r| = |d| / |z|. Near grazing incidence |z| / |d| is large and so is the tolerance; a flat
+    bound fails there on float32 rounding alone (e.g. a plane seen at 5,512 m with d = 1 m)."""
+    theta1, theta2, offset = plane_map.astype(np.float64)
+    height, width = theta1.shape
+    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    ray_norm = np.sqrt(((u - cx) / fx) ** 2 + ((v - cy) / fy) ** 2 + 1.0)
+    moved = (np.abs(theta1) + np.abs(theta2)) * ray_norm + (u + abs(cx)) / fx + (v + abs(cy)) / fy
+    condition = np.abs(depth) / np.maximum(np.abs(offset), 1e-12) * moved
+    return 8 * np.finfo(np.float32).eps * (2.0 + condition)
+
+
 @settings(max_examples=30, deadline=None)
 @given(
     focal=st.floats(10, 40), cx=st.floats(-3, 20), cy=st.floats(-3, 14),
     theta1=st.floats(-1.2, 1.2), theta2=st.floats(-1.2, 1.2), offset=st.floats(0.5, 9), horizontal=st.booleans(),
 )
+# A near-grazing plane (glass depth up to 5,512 m) that failed a flat rtol of 1e-4 on float32 rounding.
+@example(focal=10.0, cx=1.921875, cy=0.999, theta1=0.999, theta2=0.9375, offset=1.0, horizontal=False)
 def test_flip_property_for_any_camera_and_plane(focal, cx, cy, theta1, theta2, offset, horizontal):
     height, width = 12, 16
     K = np.array([[focal, 0, cx], [0, focal * 1.1, cy], [0, 0, 1]])
@@ -102,8 +121,14 @@ def test_flip_property_for_any_camera_and_plane(focal, cx, cy, theta1, theta2, o
                          K=K, source="test", name="test/0")
     flipped = transforms.flip(sample, horizontal)
     glass = flipped["plane_id"].numpy() > 0
-    recomputed = _depth_by_hand(flipped["plane_map"].numpy(), flipped["K"].double().numpy())
-    np.testing.assert_allclose(recomputed[glass], flipped["glass_depth"].numpy()[glass], rtol=1e-4, atol=1e-5)
+    flipped_K = flipped["K"].double().numpy()
+    stored = flipped["glass_depth"].numpy().astype(np.float64)
+    recomputed = _depth_by_hand(flipped["plane_map"].numpy(), flipped_K)
+    rtol = _float32_depth_rtol(flipped["plane_map"].numpy(), flipped_K, stored)
+    error = np.abs(recomputed - stored)
+    assert np.all(error[glass] <= rtol[glass] * np.abs(stored[glass]) + 1e-5), (
+        f"worst relative error {np.max(error[glass] / np.abs(stored[glass])):.3g}, "
+        f"allowed there {rtol[glass][np.argmax(error[glass] / np.abs(stored[glass]))]:.3g}")
 
 
 # ----------------------------------------------------------------------------- resize vs native
