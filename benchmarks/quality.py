@@ -14,11 +14,13 @@ the labels), and the firefly share: pixels whose luminance, on the 8-bit sRGB ou
 linear, is more than 4x the reference's and above 0.25.
 
 Everything is cached under `--cache` (reference passes and finished rows, keyed by a hash of
-the scene as Mitsuba loads it), so an interrupted run resumes and `--references-only` can
-prepare the references first. Times are seconds per image on a warm template: per spp the
-template is sized for all the scenes of the run and its kernels compiled on one untimed render
-first (two, so that the guide pass replays its frozen kernels as in a job after its first
-samples). The load average is printed: other processes share the cores.
+the scene as Mitsuba loads it; rows also by a hash of the renderer's source, synthglass/render,
+so that a change to the guides or the denoiser is measured anew against the same references),
+so an interrupted run resumes and `--references-only` can prepare the references first. Times
+are seconds per image on a warm template: per spp the template is sized for all the scenes of the
+run and its kernels compiled on one untimed render first (two, so that the guide pass replays its
+frozen kernels as in a job after its first samples). The load average is printed: other
+processes share the cores.
 """
 
 from __future__ import annotations
@@ -75,6 +77,16 @@ def scene_key(scene, args) -> str:
         digest.update(np.ascontiguousarray(image).tobytes())
     digest.update(repr((spec.bsdfs, spec.emitters, spec.sensor, spec.integrator)).encode())
     return digest.hexdigest()[:16]
+
+
+def render_code_key() -> str:
+    """A hash of synthglass/render/*.py: the code that makes a row's image from a scene."""
+    from synthglass import render
+
+    digest = hashlib.sha256()
+    for path in sorted(Path(render.__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 def reference_passes(scene, args, folder: Path, seed: int, template) -> tuple[list[np.ndarray], float]:
@@ -185,8 +197,10 @@ def main() -> int:
         return 0
 
     rows: dict = {}
+    code = render_code_key()
     for spp in spps:
-        todo = [case for case in cases if not (case[4] / f"row_{args.reference_spp}_{spp}.json").is_file()]
+        todo = [case for case in cases
+                if not (case[4] / f"row_{args.reference_spp}_{spp}_{code}.json").is_file()]
         if todo:
             reserve_scenes(template, [case[2] for case in todo], args.width, args.height, spp, args.max_depth)
             # Untimed: the first render compiles, the first two guide passes record their frozen
@@ -196,7 +210,7 @@ def main() -> int:
                                     template=template)
                 denoise_hdr(warm["rgb_linear"], warm["albedo"], warm["normal"])
         for family, index, scene, seed, folder in cases:
-            path = folder / f"row_{args.reference_spp}_{spp}.json"
+            path = folder / f"row_{args.reference_spp}_{spp}_{code}.json"
             if not path.is_file():
                 reference, glass = references[(family, index)][:2]
                 path.write_text(json.dumps(measure(scene, args, spp, seed, reference, glass, template)))
@@ -208,7 +222,7 @@ def main() -> int:
         f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, python "
         f"{platform.python_version()}; variant {worker.variant}; "
         f"date {datetime.datetime.now().isoformat(timespec='minutes')}",
-        f"command: python benchmarks/quality.py {' '.join(sys.argv[1:])}",
+        f"command: python benchmarks/quality.py {' '.join(sys.argv[1:])}; renderer source {code}",
         f"load average (1/5/15 min) at start {' / '.join(f'{v:.2f}' for v in load_start)}, at end "
         f"{' / '.join(f'{v:.2f}' for v in load_end)}; 1-min load over the measured renders "
         f"{min(r['load'] for r in rows.values()):.1f}..{max(r['load'] for r in rows.values()):.1f} "

@@ -125,6 +125,34 @@ def test_guides_at_glass_pixels_describe_the_surface_behind_the_glass(mitsuba_va
     assert albedo[glass].mean() > 0.3  # the grey wall and the bright box, not a black "glass" colour
 
 
+def test_guides_follow_the_reflection_where_a_coated_tinted_pane_reflects_more_than_it_passes(
+        mitsuba_variant):
+    """Coated (0.3 per face: 0.46 for the sheet) and tinted to 0.2 (0.54 x 0.2 passes), the pane is
+    a mirror to the denoiser: its guides equal those of a perfect mirror in its place. The
+    reflectance is under one half, so a rule of "reflect where Fresnel exceeds 0.5" would look through."""
+    from synthglass.labels.compute import compute_labels
+    from synthglass.render.mitsuba import render_scene
+    from synthglass.scene.glazing import ior_for_reflectance
+    from synthglass.scene.types import GlassMaterial, Material, Pane, Surface
+    from tests.conftest import make_room_scene, pane_rect
+
+    def guides(scene):
+        rendered = render_scene(scene, 48, 40, 1, 6, seed=3, guides=True)
+        return rendered["albedo"], rendered["normal"]
+
+    coated = GlassMaterial(ior=ior_for_reflectance(0.3), tint=(0.2, 0.2, 0.2))
+    scene = make_room_scene(pane=Pane(id=1, kind="window", rect=pane_rect(), glass=coated))
+    glass = compute_labels(scene, 48, 40).instances > 0
+    mirror = make_room_scene(with_pane=False)
+    mirror.surfaces.append(Surface("mirror", pane_rect(), Material(base_color=(1.0, 1.0, 1.0), kind="metal",
+                                                                   roughness=0.0)))
+    (albedo, normal), (albedo_mirror, normal_mirror) = guides(scene), guides(mirror)
+    (albedo_open, _) = guides(make_room_scene(with_pane=False))
+    assert np.abs(albedo[glass] - albedo_mirror[glass]).max() < 1e-3
+    assert np.abs(normal[glass] - normal_mirror[glass]).max() < 1e-3
+    assert np.abs(albedo[glass] - albedo_open[glass]).max() > 0.1  # not the view through it
+
+
 def test_replayed_guides_equal_traced_ones(mitsuba_variant):
     """The frozen guide pass of a warm template gives what tracing it afresh gives, scene after scene."""
     import mitsuba as mi

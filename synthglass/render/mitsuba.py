@@ -31,9 +31,9 @@ GUIDE_SPP = 4
 GUIDE_BOUNCES = 8
 # Scalar variants (no vectorised rays): the `aov` integrator's first-hit guides.
 GUIDE_AOVS = "albedo:albedo,normal:sh_normal"
-# The BSDF sample that picks a sheet's more likely event: transmission, or reflection where the
-# Fresnel reflectance exceeds one half (grazing views).
-_DOMINANT = 0.5
+# The BSDF's first and last event for its sample1 (reflection, then transmission): the guide pass
+# samples both and follows the one that carries more light.
+_FIRST_EVENT, _LAST_EVENT = 0.0, 0.99999
 
 
 def load_spec(spec: SceneSpec) -> mi.Scene:
@@ -141,12 +141,13 @@ def specular_guides(mi_scene: mi.Scene, seed: mi.UInt32, width: int, height: int
     per pixel (box filter, as the render), pixel after pixel (see _pixel_means).
 
     A glass pane is a window or a mirror, not a wall: OIDN's guidance for perfectly specular
-    surfaces is to describe the first non-specular surface behind them. So each ray follows its
-    dominant specular event (transmission through a thin sheet or a slab's face unless it is seen
-    so obliquely that it reflects more, reflection off a smooth metal) to the first surface that
-    is not a delta BSDF, and takes its diffuse reflectance, times the tint picked up on the way,
-    and its shading normal. Rays that escape, or pass more than GUIDE_BOUNCES specular surfaces,
-    give 0. Vectorised variants only; `SceneTemplate.frozen` replays it per sample.
+    surfaces is to describe the first non-specular surface behind them. So each ray follows the
+    specular event that carries more light (Fresnel reflectance times the reflection's colour
+    against transmittance times the tint: through clear glass, off a mirror, off a coated, tinted
+    facade or glass seen at grazing angles) to the first surface that is not a delta BSDF, and
+    takes its diffuse reflectance, times the tint picked up on the way, and its shading normal.
+    Rays that escape, or pass more than GUIDE_BOUNCES specular surfaces, give 0. Vectorised
+    variants only; `SceneTemplate.frozen` replays it per sample.
     """
     sensor = mi_scene.sensors()[0]
     count = width * height * GUIDE_SPP
@@ -169,9 +170,14 @@ def specular_guides(mi_scene: mi.Scene, seed: mi.UInt32, width: int, height: int
         albedo = dr.select(surface, tint * bsdf.eval_diffuse_reflectance(si, surface), albedo)
         normal = dr.select(surface, si.sh_frame.n, normal)
         active = hit & specular
-        sample, weight = bsdf.sample(context, si, mi.Float(_DOMINANT), mi.Point2f(0.5, 0.5), active)
+        # With both events enabled a sample's weight times its pdf is the light that event carries.
+        sample2 = mi.Point2f(0.5)  # a delta BSDF's direction does not depend on it
+        reflected, reflected_weight = bsdf.sample(context, si, mi.Float(_FIRST_EVENT), sample2, active)
+        passed, passed_weight = bsdf.sample(context, si, mi.Float(_LAST_EVENT), sample2, active)
+        reflect = mi.luminance(reflected_weight) * reflected.pdf > mi.luminance(passed_weight) * passed.pdf
+        weight = dr.select(reflect, reflected_weight, passed_weight)
         tint = dr.select(active, tint * weight, tint)
-        ray = si.spawn_ray(si.to_world(sample.wo))
+        ray = si.spawn_ray(si.to_world(dr.select(reflect, reflected.wo, passed.wo)))
     return albedo, normal
 
 
