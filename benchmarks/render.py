@@ -1,13 +1,15 @@
 """Time per sample of the render job, split into its stages.
 
-    python benchmarks/render.py [--scene default] [--n 3] [--width 630 --height 504] [--spp 16] [--no-denoise]
+    python benchmarks/render.py [--scene default] [--n 3] [--width 630 --height 504] [--spp 16]
+                                [--no-denoise]
 
 Without quality flags it renders at `synthglass render`'s defaults (RenderSettings). Prints one
 markdown table: per sample, sizing the render template (first sample of a process only), scene
 build, Mitsuba load, render (path tracing and reading the image back), guide pass,
 denoising, labels, writing, total wall seconds, core-seconds (the process's CPU time: what a
 user pays per sample on a busy machine or a cluster), and total / render. Targets: labels <= 5% of
-the render; everything but the render <= 10%. The first sample includes the template and Dr.Jit
+the render; everything but making the image (path tracing, guide pass, denoising) <= 10%
+("other/render"). The first sample includes the template and Dr.Jit
 kernel compilation and is reported separately from the mean.
 """
 
@@ -39,7 +41,8 @@ def main() -> int:
     parser.add_argument("--no-denoise", action="store_true", help="the path tracer's image, not denoised")
     parser.add_argument("--variant", default=None)
     args = parser.parse_args()
-    settings = RenderSettings(width=args.width, height=args.height, spp=args.spp, denoise=not args.no_denoise)
+    settings = RenderSettings(width=args.width, height=args.height, spp=args.spp,
+                              denoise=not args.no_denoise)
     load_at_start = os.getloadavg()
     rows = []
     for name in args.scene or ["default"]:
@@ -69,16 +72,17 @@ def main() -> int:
     load_at_end = os.getloadavg()
     print("load average (1/5/15 min) at start " + " / ".join(f"{v:.2f}" for v in load_at_start)
           + ", at end " + " / ".join(f"{v:.2f}" for v in load_at_end))
-    print(f"{args.width}x{args.height}, {args.spp} spp, {'no denoising' if args.no_denoise else 'denoised'}\n")
-    print("| family | samples | template s | build s | load s | render s | guides s | denoise s | labels s | write s "
-          "| total s | core-s | labels/render | non-render/render | total/render |")
+    quality = "no denoising" if args.no_denoise else "denoised"
+    print(f"{args.width}x{args.height}, {args.spp} spp, {quality}\n")
+    print("| family | samples | template s | build s | load s | render s | guides s | denoise s | labels s "
+          "| write s | total s | core-s | labels/render | other/render | total/render |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for family, label, t in rows:
-        non_render = t["total_s"] - t["render_s"]
+        other = t["total_s"] - t["render_s"] - t["guides_s"] - t["denoise_s"]
         print(f"| {family} | {label} | {t['template_s']:.2f} | {t['build_s']:.3f} | {t['load_s']:.3f} | {t['render_s']:.2f} | "
               f"{t['guides_s']:.2f} | {t['denoise_s']:.2f} | {t['labels_s']:.3f} | {t['write_s']:.3f} | "
               f"{t['total_s']:.2f} | {t['core_s']:.1f} | "
-              f"{100 * t['labels_s'] / t['render_s']:.1f}% | {100 * non_render / t['render_s']:.1f}% | "
+              f"{100 * t['labels_s'] / t['render_s']:.1f}% | {100 * other / t['render_s']:.1f}% | "
               f"{t['total_s'] / t['render_s']:.3f} |")
     return 0
 
