@@ -2,9 +2,10 @@
 # System libraries synthglass uses when they can be had: libLLVM 19 for Mitsuba's fast
 # llvm_ad_rgb variant. Without it synthglass still runs (scalar_rgb, 3-4x slower) and says so.
 set -u
-if ls /usr/lib/*/libLLVM-19.so* /usr/lib/llvm-19/lib/libLLVM*.so* >/dev/null 2>&1; then
-    exit 0
-fi
+# Either place is enough (`ls` of both would fail when one of them is missing).
+for found in /usr/lib/*/libLLVM-19.so* /usr/lib/llvm-19/lib/libLLVM*.so*; do
+    [ -e "$found" ] && exit 0
+done
 if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
     echo "installing libllvm19 (Mitsuba's llvm_ad_rgb variant needs LLVM >= 19)"
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libllvm19 >/dev/null \
