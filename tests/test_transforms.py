@@ -15,15 +15,19 @@ from synthglass.labels.compute import compute_labels
 from synthglass.scene.types import Camera, Material, Pane, Rect, Scene, Surface
 
 
+def _pixel_rays(height: int, width: int, K: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(u, v, K^-1 [u, v, 1]) of every pixel, in float64."""
+    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    return u, v, np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)])
+
+
 def _depth_by_hand(plane_map: np.ndarray, K: np.ndarray) -> np.ndarray:
     """z = -d / (n . K^-1 [u, v, 1]) per pixel, n = (cos t1 sin t2, sin t1, -cos t1 cos t2),
     written out here rather than taken from the code under test."""
     theta1, theta2, offset = plane_map.astype(np.float64)
     normal = np.stack([np.cos(theta1) * np.sin(theta2), np.sin(theta1), -np.cos(theta1) * np.cos(theta2)])
-    height, width = theta1.shape
-    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
-    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-    rays = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u)])
+    _, _, rays = _pixel_rays(*theta1.shape, K)
     with np.errstate(divide="ignore", invalid="ignore"):
         return -offset / (normal * rays).sum(axis=0)
 
@@ -91,10 +95,9 @@ def _float32_depth_rtol(plane_map: np.ndarray, K: np.ndarray, depth: np.ndarray)
     |n . r| = |d| / |z|. Near grazing incidence |z| / |d| is large and so is the tolerance; a flat
     bound fails there on float32 rounding alone (e.g. a plane seen at 5,512 m with d = 1 m)."""
     theta1, theta2, offset = plane_map.astype(np.float64)
-    height, width = theta1.shape
-    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    u, v, rays = _pixel_rays(*theta1.shape, K)
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-    ray_norm = np.sqrt(((u - cx) / fx) ** 2 + ((v - cy) / fy) ** 2 + 1.0)
+    ray_norm = np.linalg.norm(rays, axis=0)
     moved = (np.abs(theta1) + np.abs(theta2)) * ray_norm + (u + abs(cx)) / fx + (v + abs(cy)) / fy
     condition = np.abs(depth) / np.maximum(np.abs(offset), 1e-12) * moved
     return 8 * np.finfo(np.float32).eps * (2.0 + condition)

@@ -161,6 +161,8 @@ def specular_guides(mi_scene: mi.Scene, seed: mi.UInt32, width: int, height: int
     tint = mi.Color3f(1.0)
     albedo, normal = mi.Color3f(0.0), mi.Vector3f(0.0)
     active = mi.Bool(True)
+    first_event, last_event = mi.Float(_FIRST_EVENT), mi.Float(_LAST_EVENT)
+    sample2 = mi.Point2f(0.5)  # a delta BSDF's direction does not depend on it
     for _ in range(GUIDE_BOUNCES):
         si = mi_scene.ray_intersect(ray, active)
         bsdf = si.bsdf(ray)
@@ -171,9 +173,8 @@ def specular_guides(mi_scene: mi.Scene, seed: mi.UInt32, width: int, height: int
         normal = dr.select(surface, si.sh_frame.n, normal)
         active = hit & specular
         # With both events enabled a sample's weight times its pdf is the light that event carries.
-        sample2 = mi.Point2f(0.5)  # a delta BSDF's direction does not depend on it
-        reflected, reflected_weight = bsdf.sample(context, si, mi.Float(_FIRST_EVENT), sample2, active)
-        passed, passed_weight = bsdf.sample(context, si, mi.Float(_LAST_EVENT), sample2, active)
+        reflected, reflected_weight = bsdf.sample(context, si, first_event, sample2, active)
+        passed, passed_weight = bsdf.sample(context, si, last_event, sample2, active)
         reflect = mi.luminance(reflected_weight) * reflected.pdf > mi.luminance(passed_weight) * passed.pdf
         weight = dr.select(reflect, reflected_weight, passed_weight)
         tint = dr.select(active, tint * weight, tint)
