@@ -11,7 +11,9 @@ then at each spp the job's image, once as the path tracer leaves it and once den
 of `render_scene(..., guides=True)` and `denoise_hdr`, as `synthglass render`). Per image:
 seconds, PSNR of the 8-bit sRGB image over the whole image and inside glass (`instances > 0` of
 the labels), and the firefly share: pixels whose luminance, on the 8-bit sRGB output decoded to
-linear, is more than 4x the reference's and above 0.25.
+linear, is more than 4x the reference's and above 0.25. Each PSNR is also given with the
+reference's own noise (from its two halves) taken out, an estimate of the PSNR against the
+noise-free image where the reference is short of the 36 dB that makes it negligible.
 
 Everything is cached under `--cache` (reference passes and finished rows, keyed by a hash of
 the scene as Mitsuba loads it; rows also by a hash of the renderer's source, synthglass/render,
@@ -54,6 +56,17 @@ def psnr(image: np.ndarray, reference: np.ndarray, mask: np.ndarray | None = Non
         error = error[mask]
     mse = float(np.mean(error))
     return float("inf") if mse == 0 else float(10.0 * np.log10(255.0 ** 2 / mse))
+
+
+def without_reference_noise(measured: float, halves: float) -> float:
+    """PSNR against the noise-free image, estimated from one against a noisy reference.
+
+    The reference's noise is independent of the measured image's error, so their mean squared
+    errors add; the full reference's noise is a quarter of its two halves' squared difference
+    (6 dB above their PSNR). NaN where the reference's noise explains the whole error.
+    """
+    error = 10.0 ** (-measured / 10.0) - 10.0 ** (-(halves + 10.0 * np.log10(4.0)) / 10.0)
+    return float(-10.0 * np.log10(error)) if error > 0 else float("nan")
 
 
 def firefly_share(image: np.ndarray, reference: np.ndarray) -> float:
@@ -233,8 +246,9 @@ def main() -> int:
         "core-s: CPU seconds of this process (all threads); \"vs 64 plain\": x those of 64 spp without "
         "denoising on the same scenes.",
         "",
-        "| family | spp | denoise | s / image | core-s / image | core-s vs 64 plain | PSNR dB | PSNR glass dB | firefly share |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| family | spp | denoise | s / image | core-s / image | core-s vs 64 plain | PSNR dB | PSNR glass dB | "
+        "without the reference's noise, whole / glass dB | firefly share |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def mean(values):
@@ -248,10 +262,14 @@ def main() -> int:
             for mode in ("plain", "denoised"):
                 cells = [rows[(family, i, spp)][mode] for i in indices]
                 core_s = mean([c["core_s"] for c in cells])
+                clean = [without_reference_noise(c["psnr"], references[(family, i)][2]) for c, i in zip(cells, indices)]
+                clean_glass = [without_reference_noise(c["psnr_glass"], references[(family, i)][3])
+                               for c, i in zip(cells, indices)]
                 lines.append(
                     f"| {family} | {spp} | {'OIDN' if mode == 'denoised' else 'no'} | {mean([c['s'] for c in cells]):.2f} | "
                     f"{core_s:.2f} | {core_s / base:.2f} | {mean([c['psnr'] for c in cells]):.2f} | "
-                    f"{mean([c['psnr_glass'] for c in cells]):.2f} | {mean([c['fireflies'] for c in cells]):.1e} |")
+                    f"{mean([c['psnr_glass'] for c in cells]):.2f} | {mean(clean):.2f} / {mean(clean_glass):.2f} | "
+                    f"{mean([c['fireflies'] for c in cells]):.1e} |")
     lines += ["", "| family | reference: PSNR of its two halves, whole / glass dB | its own noise at about "
               "(+6 dB), whole / glass | new reference s per image |", "|---|---|---|---|"]
     for family in families:
@@ -262,7 +280,8 @@ def main() -> int:
                      f"{(f'{np.mean(spent):.0f}' if spent else 'cached')} |")
     lines += ["", "Two independent halves differ by twice the variance of one; the full reference has half "
               "of it, so its own noise sits 6 dB above the halves' PSNR: rows near it are limited by the "
-              "reference.", ""]
+              "reference. \"Without the reference's noise\" subtracts that noise's squared error from the "
+              "measured one, scene by scene (an estimate; a scene whose error the noise explains entirely is left out of the mean).", ""]
     text = "\n".join(lines)
     print(text)
     if args.markdown:
