@@ -262,7 +262,8 @@ def main() -> int:
             for mode in ("plain", "denoised"):
                 cells = [rows[(family, i, spp)][mode] for i in indices]
                 core_s = mean([c["core_s"] for c in cells])
-                clean = [without_reference_noise(c["psnr"], references[(family, i)][2]) for c, i in zip(cells, indices)]
+                clean = [without_reference_noise(c["psnr"], references[(family, i)][2])
+                         for c, i in zip(cells, indices)]
                 clean_glass = [without_reference_noise(c["psnr_glass"], references[(family, i)][3])
                                for c, i in zip(cells, indices)]
                 lines.append(
@@ -281,7 +282,8 @@ def main() -> int:
     lines += ["", "Two independent halves differ by twice the variance of one; the full reference has half "
               "of it, so its own noise sits 6 dB above the halves' PSNR: rows near it are limited by the "
               "reference. \"Without the reference's noise\" subtracts that noise's squared error from the "
-              "measured one, scene by scene (an estimate; a scene whose error the noise explains entirely is left out of the mean).", ""]
+              "measured one, scene by scene (an estimate; a scene whose error the noise explains entirely "
+              "is left out of the mean).", ""]
     text = "\n".join(lines)
     print(text)
     if args.markdown:
