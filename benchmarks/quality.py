@@ -45,6 +45,8 @@ PASS_SPP = 128
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 # A firefly: decoded luminance above this multiple of the reference's and above FIREFLY_FLOOR.
 FIREFLY_RATIO, FIREFLY_FLOOR = 4.0, 0.25
+# The full reference's noise in dB above its two halves' PSNR: their difference has 4x its variance.
+HALVES_TO_FULL_DB = 10.0 * np.log10(4.0)
 
 
 def psnr(image: np.ndarray, reference: np.ndarray, mask: np.ndarray | None = None) -> float:
@@ -65,7 +67,7 @@ def without_reference_noise(measured: float, halves: float) -> float:
     errors add; the full reference's noise is a quarter of its two halves' squared difference
     (6 dB above their PSNR). NaN where the reference's noise explains the whole error.
     """
-    error = 10.0 ** (-measured / 10.0) - 10.0 ** (-(halves + 10.0 * np.log10(4.0)) / 10.0)
+    error = 10.0 ** (-measured / 10.0) - 10.0 ** (-(halves + HALVES_TO_FULL_DB) / 10.0)
     return float(-10.0 * np.log10(error)) if error > 0 else float("nan")
 
 
@@ -277,7 +279,8 @@ def main() -> int:
         cells = [references[(f, i)] for f, i, *_ in cases if f == family]
         whole, glass = mean([c[2] for c in cells]), mean([c[3] for c in cells])
         spent = [reference_s[key] for key in reference_s if key[0] == family]
-        lines.append(f"| {family} | {whole:.2f} / {glass:.2f} | {whole + 6.02:.1f} / {glass + 6.02:.1f} | "
+        lines.append(f"| {family} | {whole:.2f} / {glass:.2f} | {whole + HALVES_TO_FULL_DB:.1f} / "
+                     f"{glass + HALVES_TO_FULL_DB:.1f} | "
                      f"{(f'{np.mean(spent):.0f}' if spent else 'cached')} |")
     lines += ["", "Two independent halves differ by twice the variance of one; the full reference has half "
               "of it, so its own noise sits 6 dB above the halves' PSNR: rows near it are limited by the "
