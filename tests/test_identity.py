@@ -19,13 +19,14 @@ from synthglass.study.study_config import load_config as load_study
 
 
 @pytest.mark.parametrize("name, sha", [
-    ("default", "f138c7a8f1490ea61931d9d325b6f058f29ed4b69d6110f011981f8f88517b47"),
-    ("mix", "d0c050b32fed378a05dcb419d056374407ab27f836fd2b9bf4110a8f51963478"),
-    ("corridor", "b9b81014090a598aae76a0ac9553d19156334ae019eaa72715c7966a9ff0b65f"),
+    ("default", "a7240a667a6383a227d72e33e2ff6c6e3e25cd7e040ea320741459701dfdd31f"),
+    ("mix", "90465cc19af14dc85fcb01d759927c3f47a79515f282b95d30de95b96896c798"),
+    ("corridor", "4c9bbbdd453bb4cc7b4d315b9d471044d7dec0e066ba166f7c81dbff7ddb17cd"),
 ])
 def test_render_run_hash_is_pinned(name, sha):
     """The config_sha256 that every sample's meta.json of a default render run records (changed
-    on 2026-12-17, on purpose, when runs began to record the label rule and the image method)."""
+    on 2026-12-17, on purpose, when runs began to record the label rule and the image method, and
+    on 2026-12-22 with image method 3)."""
     scene_file = resources.scene_file(name)
     job = render_job.RenderJob(scene_file=scene_file, out=Path("unused"), n=1)
     assert render_job.config_hash(render_job.run_config(job, load_family(scene_file))) == sha
@@ -40,11 +41,11 @@ def test_study_cell_ids_are_pinned():
     proxy = identity.config_digest(study_data.proxy_identity(config), 8)
     planner = study_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
     cells = study_cells.expand_cells(config)
-    assert proxy == "8d51cf23" and sets.pool_folder(None).name == "default-7b16c245"
+    assert proxy == "0b866160" and sets.pool_folder(None).name == "default-94ce3a0e"
     assert [planner.cell_id(cell) for cell in cells] == [
-        "real_only-f0.5-s0-f8f2330c", "real_only-f1-s0-05020ce7",
-        "pretrain_finetune-n6-f0.5-s0-2d81289b", "pretrain_finetune-n6-f1-s0-52cd770f"]
-    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1], config)) == "pretrain-n6-s0-913dd775"
+        "real_only-f0.5-s0-0299f4f8", "real_only-f1-s0-cdcd5ca2",
+        "pretrain_finetune-n6-f0.5-s0-717209da", "pretrain_finetune-n6-f1-s0-5d4d06f7"]
+    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1], config)) == "pretrain-n6-s0-6d502f8f"
 
 
 def test_a_run_of_an_older_label_rule_or_image_method_is_not_resumed(tmp_path):

@@ -46,11 +46,11 @@ from synthglass.scene.types import (
 )
 
 INTEGRATOR = "volpath"
-IMAGE_METHOD = 2
+IMAGE_METHOD = 3
 """Version of how the pixels are made, recorded beside LABEL_RULE: 1 = slabs as `dielectric`
 boxes, denoiser guides from the first hit; 2 = slabs as boxes of `thindielectric` faces, guides
 that follow specular chains, denoiser input clipped at white (BENCHMARKS.md, "Clean images by
-default")."""
+default"); 3 = area lights of one radiance in one emitting mesh (same light, other noise)."""
 # Two dark lights in every scene, first and last in Mitsuba's emitter list, with a tiny sampling
 # weight: Mitsuba compiles the first and last light of nonzero weight into its code, and these
 # keep both ends fixed, so that the zero-weight lights of render/template.py's empty slots change
@@ -287,6 +287,26 @@ def _tile_size(material: Material) -> tuple[float, float]:
     return size, size * height / width
 
 
+def _area_light_meshes(lights: dict, unlit: str) -> list[MeshSpec]:
+    """One emitting mesh per radiance: {radiance: [(light index, rect)]} in first-seen order.
+
+    Why one mesh rather than one per light: every emitter (and its mesh and BSDF) is a separate
+    instance that Dr.Jit traces and dispatches over in every light-sampling call, and a room of
+    lamps held a hundred or more (BENCHMARKS.md, "Where a sample's time goes"). A merged mesh is
+    picked with the sampling weight of the lights it holds, then a point on it by area: for lights
+    of one size this is the same distribution as picking one of them, then a point on it.
+    The mesh is named after its first light.
+    """
+    meshes = []
+    for radiance, members in lights.items():
+        vertices, faces, uvs = _mesh([rect for _, rect in members], None)
+        emitter = {"type": "area", "radiance": radiance}
+        if len(members) > 1:
+            emitter["sampling_weight"] = float(len(members))
+        meshes.append(MeshSpec(f"light_{members[0][0]}", vertices, faces, uvs, unlit, emitter))
+    return meshes
+
+
 def sensor_to_world(camera: Camera) -> np.ndarray:
     """4x4 to_world of Mitsuba's perspective sensor (columns left, up, forward, origin), taken from
     the camera's OpenCV world_to_camera (rows -left, -up, forward; CONVENTIONS), so that the
@@ -335,12 +355,10 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
     skies = [light for light in scene.lights if isinstance(light, SkyLight)]
     if len(skies) > 1:
         raise ValueError(f"Mitsuba takes one environment light per scene, this scene has {len(skies)}")
+    area_lights: dict[RGB, list[tuple[int, Rect]]] = {}
     for index, light in enumerate(scene.lights):
         if isinstance(light, AreaLight):
-            vertices, faces, uvs = _mesh([light.rect], None)
-            key = registry.bsdf(_UNLIT, "emitter_surface")
-            emitter = {"type": "area", "radiance": _rgb(light.radiance)}
-            meshes.append(MeshSpec(f"light_{index}", vertices, faces, uvs, key, emitter))
+            area_lights.setdefault(_rgb(light.radiance), []).append((index, light.rect))
         elif isinstance(light, SunLight):
             suns[f"light_{index}"] = {"type": "directional", "direction": Vector(_vec(light.direction)),
                                       "irradiance": _rgb(light.irradiance)}
@@ -355,6 +373,7 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
         else:
             raise TypeError(f"cannot render a light of type {type(light).__name__}")
     emitters = {PAD_EMITTER: dict(_PAD), **environment, **suns, **points}
+    meshes.extend(_area_light_meshes(area_lights, registry.bsdf(_UNLIT, "emitter_surface")))
 
     corners = np.repeat(np.array([[-BOUNDS_M] * 3, [BOUNDS_M] * 3], dtype=np.float32), 2, axis=0)
     unlit = registry.bsdf(_UNLIT, "emitter_surface")

@@ -100,6 +100,8 @@ def _signature(description: dict, images, params) -> tuple:
     baked = []
     for key in sorted(params.keys()):
         value = params[key]
+        if key.endswith("sampling_weight"):
+            continue  # an emitter's weight is read from a table of all emitters (data), not code
         if _is_opaque_value(value):
             shape = tuple(value.shape) if isinstance(value, mi.TensorXf) else ()
             baked.append((key, type(value).__name__, shape))
@@ -193,6 +195,16 @@ class _Needs:
 
 
 @dataclass
+class TemplatePlan:
+    """What a template is sized for: the slots, capacities and example plugins that some scenes
+    need, and the film (sensor and integrator) they are rendered with. Plain data: a render job
+    computes it once and hands it to every worker, so that no worker builds the warm-up scenes."""
+
+    needs: _Needs
+    film: SceneSpec  # a spec with the scenes' sensor and integrator and no content
+
+
+@dataclass
 class _Layout:
     """Slot counts per kind, in slot order, the (vertices, faces) capacity of each mesh kind's
     slots, and the example each kind's slots are loaded from."""
@@ -267,7 +279,8 @@ class SceneTemplate:
 
     `load(spec)` writes a SceneSpec into the slots (rebuilding the template first when the spec
     does not fit) and returns the live scene, ready for `mi.render(scene, seed=...)`.
-    `reserve(specs)` sizes the template for many specs at once, before any is rendered.
+    `reserve(specs)` sizes the template for many specs at once, before any is rendered;
+    `plan(specs)` computes what it sizes for, and `reserve_plan` sizes for a plan made elsewhere.
     `rebuilds` counts template builds, the occasions on which new kernels get compiled.
     """
 
@@ -290,15 +303,16 @@ class SceneTemplate:
         example = _Example(description, _images_named(description, images))
         return _Fresh(example, params, _signature(description, images, params))
 
-    def _read(self, spec: SceneSpec):
+    @classmethod
+    def _read(cls, spec: SceneSpec):
         bitmap = bitmap_loader(spec.images)
-        bsdfs = {key: self._fresh(d, spec.images, bitmap) for key, d in spec.bsdfs.items()}
+        bsdfs = {key: cls._fresh(d, spec.images, bitmap) for key, d in spec.bsdfs.items()}
         groups: list[_MeshGroup] = []
         shared: dict = {}
         for mesh in spec.meshes:
             has_uvs = mesh.uvs is not None
             if mesh.emitter is not None:
-                emitter = self._fresh(mesh.emitter, spec.images, bitmap)
+                emitter = cls._fresh(mesh.emitter, spec.images, bitmap)
                 groups.append(_MeshGroup([mesh], bsdfs[mesh.bsdf], emitter, has_uvs))
                 continue
             group = shared.get((mesh.bsdf, has_uvs))
@@ -309,23 +323,36 @@ class SceneTemplate:
         # Standalone emitters in the SceneSpec's order (pad, environment, suns, points).
         emitters = []
         for key, description in spec.emitters.items():
-            fresh = self._fresh(description, spec.images, bitmap)
+            fresh = cls._fresh(description, spec.images, bitmap)
             category = PAD_EMITTER if key == PAD_EMITTER else description["type"]
             emitters.append((EmitterKind(category, fresh.kind), fresh))
         return groups, emitters
 
     # Building the template -------------------------------------------------------------------
 
-    def reserve(self, specs) -> None:
-        """Size the template for every spec in `specs` (of one film) and build it once, so that
-        rendering them (and scenes like them) compiles no more kernels."""
+    @classmethod
+    def plan(cls, specs) -> TemplatePlan | None:
+        """The plan of a template for every spec in `specs` (of one film); None without specs.
+        Loads each spec's plugins on their own to read their kinds: no template is built."""
         needs, first = _Needs(), None
         for spec in specs:
             first = first or spec
-            needs.add(*self._read(spec))
+            needs.add(*cls._read(spec))
             gc.collect()
-        if first is not None:
-            self._make_room(first, needs)
+        if first is None:
+            return None
+        return TemplatePlan(needs, SceneSpec([], {}, {}, {}, first.sensor, first.integrator))
+
+    def reserve_plan(self, plan: TemplatePlan) -> None:
+        """Size the template for `plan` and build it once, so that rendering its scenes (and
+        scenes like them) compiles no more kernels."""
+        self._make_room(plan.film, plan.needs)
+
+    def reserve(self, specs) -> None:
+        """Size the template for every spec in `specs` (of one film): reserve_plan(plan(specs))."""
+        plan = self.plan(specs)
+        if plan is not None:
+            self.reserve_plan(plan)
 
     def _make_room(self, spec: SceneSpec, needs: _Needs) -> None:
         """Rebuild unless the live template is for this spec's film and has the slots `needs`."""
