@@ -22,7 +22,7 @@ import numpy as np
 
 from synthglass.render import tonemap
 from synthglass.render.scene_spec import SceneSpec, scene_spec
-from synthglass.render.template import SceneTemplate, bitmap_loader, mesh_of, plugin_value
+from synthglass.render.template import SceneTemplate, TemplatePlan, bitmap_loader, mesh_of, plugin_value
 from synthglass.scene.types import Scene
 
 # Samples per pixel of the albedo/normal guide pass (surface quantities: a few samples anti-alias).
@@ -63,9 +63,17 @@ def _free() -> None:
 def reserve_scenes(template: SceneTemplate, scenes, width: int, height: int, spp: int, max_depth: int) -> None:
     """Size `template` for `scenes` before rendering (see SceneTemplate.reserve): a render job
     passes scenes of its family, so that its samples compile nothing new."""
+    plan = template_plan(scenes, width, height, spp, max_depth)
+    if plan is not None:
+        template.reserve_plan(plan)
+
+
+def template_plan(scenes, width: int, height: int, spp: int, max_depth: int) -> TemplatePlan | None:
+    """The SceneTemplate plan for `scenes` at this film (None in scalar variants, which render
+    without a template): plain data, made once per job and handed to its workers."""
     if mi.variant().startswith("scalar"):
-        return
-    template.reserve(scene_spec(scene, width, height, spp, max_depth, 0) for scene in scenes)
+        return None
+    return SceneTemplate.plan(scene_spec(scene, width, height, spp, max_depth, 0) for scene in scenes)
 
 
 def render_scene(
@@ -157,29 +165,44 @@ def specular_guides(mi_scene: mi.Scene, seed: mi.UInt32, width: int, height: int
     film = mi.Point2f((mi.Float(pixel % width) + rng.next_float32()) / width,
                       (mi.Float(pixel // width) + rng.next_float32()) / height)
     ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.5), film, mi.Point2f(0.5, 0.5))
-    context = mi.BSDFContext()
     tint = mi.Color3f(1.0)
     albedo, normal = mi.Color3f(0.0), mi.Vector3f(0.0)
     active = mi.Bool(True)
+    # One symbolic loop rather than GUIDE_BOUNCES unrolled bounces: Dr.Jit traces its body (and
+    # every BSDF of the template in its calls) once, not once per bounce (BENCHMARKS.md, "Where a
+    # sample's time goes").
+    state = dr.while_loop(
+        state=(ray, tint, albedo, normal, active, mi.UInt32(0)),
+        cond=lambda ray, tint, albedo, normal, active, bounce: active & (bounce < GUIDE_BOUNCES),
+        body=lambda *state: _guide_bounce(mi_scene, *state),
+        labels=("ray", "tint", "albedo", "normal", "active", "bounce"),
+        label="specular_guides",
+    )
+    return state[2], state[3]
+
+
+def _guide_bounce(mi_scene: mi.Scene, ray, tint, albedo, normal, active, bounce):
+    """One step of specular_guides' loop: a non-delta surface ends the ray with its guides, a delta
+    one passes it on along its stronger event."""
+    context = mi.BSDFContext()
     first_event, last_event = mi.Float(_FIRST_EVENT), mi.Float(_LAST_EVENT)
     sample2 = mi.Point2f(0.5)  # a delta BSDF's direction does not depend on it
-    for _ in range(GUIDE_BOUNCES):
-        si = mi_scene.ray_intersect(ray, active)
-        bsdf = si.bsdf(ray)
-        hit = active & si.is_valid()
-        specular = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Delta)
-        surface = hit & ~specular
-        albedo = dr.select(surface, tint * bsdf.eval_diffuse_reflectance(si, surface), albedo)
-        normal = dr.select(surface, si.sh_frame.n, normal)
-        active = hit & specular
-        # With both events enabled a sample's weight times its pdf is the light that event carries.
-        reflected, reflected_weight = bsdf.sample(context, si, first_event, sample2, active)
-        passed, passed_weight = bsdf.sample(context, si, last_event, sample2, active)
-        reflect = mi.luminance(reflected_weight) * reflected.pdf > mi.luminance(passed_weight) * passed.pdf
-        weight = dr.select(reflect, reflected_weight, passed_weight)
-        tint = dr.select(active, tint * weight, tint)
-        ray = si.spawn_ray(si.to_world(dr.select(reflect, reflected.wo, passed.wo)))
-    return albedo, normal
+    si = mi_scene.ray_intersect(ray, active)
+    bsdf = si.bsdf(ray)
+    hit = active & si.is_valid()
+    specular = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Delta)
+    surface = hit & ~specular
+    albedo = dr.select(surface, tint * bsdf.eval_diffuse_reflectance(si, surface), albedo)
+    normal = dr.select(surface, si.sh_frame.n, normal)
+    active = hit & specular
+    # With both events enabled a sample's weight times its pdf is the light that event carries.
+    reflected, reflected_weight = bsdf.sample(context, si, first_event, sample2, active)
+    passed, passed_weight = bsdf.sample(context, si, last_event, sample2, active)
+    reflect = mi.luminance(reflected_weight) * reflected.pdf > mi.luminance(passed_weight) * passed.pdf
+    weight = dr.select(reflect, reflected_weight, passed_weight)
+    tint = dr.select(active, tint * weight, tint)
+    ray = si.spawn_ray(si.to_world(dr.select(reflect, reflected.wo, passed.wo)))
+    return ray, tint, albedo, normal, active, bounce + 1
 
 
 def _pixel_means(values, width: int, height: int) -> np.ndarray:
