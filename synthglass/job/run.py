@@ -19,6 +19,7 @@ import os
 import shutil
 import socket
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +29,7 @@ import yaml
 from synthglass.errors import UserError
 from synthglass.formats.native import FORMAT
 from synthglass.job.pool import WorkersLost
-from synthglass.job.worker import TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker
+from synthglass.job.worker import TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker, write_plan
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,13 @@ class Shard:
         return range(self.index, n, self.count)
 
 
+# A worker process is replaced after this many samples, so that a long job's memory stays flat: a
+# worker grows by about 30 MiB per 100 samples, and each new one pays about 10 s of start-up (its
+# imports, template, kernels from the disk cache, the guide pass's recording, OIDN's set-up:
+# BENCHMARKS.md, "Where a sample's time goes").
+SAMPLES_PER_WORKER = 200
+
+
 @dataclass
 class RenderJob:
     """One invocation of `synthglass render`."""
@@ -73,7 +81,7 @@ class RenderJob:
     backend: str = "local"
     ray_address: str | None = None
     threads: int | None = None
-    samples_per_worker: int = 50  # a worker process is replaced after this many samples (flat memory)
+    samples_per_worker: int = SAMPLES_PER_WORKER
     stall_timeout: float | None = None  # seconds without a result before a worker counts as stalled
 
 
@@ -316,6 +324,7 @@ class _executor:
     def __init__(self, job: RenderJob, variant: str, threads: int, count: int):
         self.job, self.variant, self.threads, self.count = job, variant, threads, count
         self.pool = self.in_process = None
+        self.private = None  # the job's private temporary folder (the workers' template plan)
         self.started_ray = False
         # A short run sizes its template for as many scenes as it renders, at most.
         self.warmup = min(TEMPLATE_WARMUP_SCENES, count)
@@ -328,6 +337,10 @@ class _executor:
             self.in_process = RenderWorker(*worker_args)
             return lambda tasks: (self.in_process.render_safely(*task) for task in tasks)
         from synthglass.job.pool import StallRule, WorkerPool
+
+        # Sized once here, not in every worker (each would build the same warm-up scenes).
+        self.private = tempfile.mkdtemp(prefix="synthglass-job-")
+        worker_args = (*worker_args, write_plan(self._plan(), Path(self.private)))
 
         self.pool = WorkerPool(
             workers=self.job.workers,
@@ -357,7 +370,8 @@ class _executor:
         worker = ray.remote(num_cpus=threads)(RenderWorker)
         # Paths as the actors see them: they need not share this process's working directory.
         scene_file = str(self.job.scene_file.resolve())
-        pool = ActorPool([worker.remote(scene_file, self.variant, threads, self.warmup) for _ in range(actors)])
+        plan = ray.put(self._plan())
+        pool = ActorPool([worker.remote(scene_file, self.variant, threads, self.warmup, plan) for _ in range(actors)])
 
         def submit(tasks):
             resolved = [(str(Path(out).resolve()), *rest) for out, *rest in tasks]
@@ -365,11 +379,21 @@ class _executor:
 
         return submit
 
+    def _plan(self):
+        """The render template's plan for every worker of this job (worker.warmup_plan), made in
+        this process, which has selected the job's variant."""
+        from synthglass import family_config
+        from synthglass.job.worker import warmup_plan
+
+        return warmup_plan(family_config.load_family(self.job.scene_file), self.job.settings, self.warmup)
+
     def __exit__(self, *exc_info):
         if self.in_process is not None:
             self.in_process.close()
         if self.pool is not None:
             self.pool.close()
+        if self.private is not None:
+            shutil.rmtree(self.private, ignore_errors=True)
         if self.started_ray:
             import_ray().shutdown()
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import errno
 import os
+import pickle
 import socket
 import time
 import traceback
@@ -77,18 +78,55 @@ class RenderSettings:
         return (self.width, self.height, self.spp, self.max_depth)
 
 
+def warmup_plan(family, settings: RenderSettings, warmup_scenes: int):
+    """(settings.film, the render template's plan for `warmup_scenes` scenes of `family`): what
+    every worker of a job sizes its template for (None as the plan in scalar variants). Needs a
+    selected Mitsuba variant."""
+    from synthglass.render.mitsuba import template_plan
+    from synthglass.scene import build_scene
+
+    # Builders always return a scene (they fall back rather than fail): an error here is a bug
+    # and fails the sample like any other.
+    scenes = [build_scene(family, seeds.scene_rng(TEMPLATE_WARMUP_SEED, i)) for i in range(int(warmup_scenes))]
+    return settings.film, template_plan(scenes, *settings.film)
+
+
+def write_plan(plan: tuple, folder: Path) -> str:
+    """Write `warmup_plan`'s result into `folder` for worker processes; returns the file's path.
+
+    A file rather than a process argument: a spawned process reads its arguments from a pipe, and
+    the parent blocks writing more than the pipe holds (the plan holds texture examples) to a child
+    that has not started reading. `folder` is the job's own private temporary folder: the file is
+    this job's data for its own processes (pickled, as multiprocessing pickles their arguments),
+    never a file of a run folder or from elsewhere."""
+    path = Path(folder) / "template-plan.pickle"
+    with open(path, "wb") as handle:
+        pickle.dump(plan, handle, protocol=pickle.HIGHEST_PROTOCOL)
+    return str(path)
+
+
+def read_plan(path: str) -> tuple:
+    """The plan `write_plan` wrote (see there: only ever a file of the job's private folder)."""
+    with open(path, "rb") as handle:
+        return pickle.load(handle)
+
+
 class RenderWorker:
     """A process's means to render samples of one family: the family config, the Mitsuba variant
     it selected, and its render template, sized for the family before the first sample (for at
-    most `warmup_scenes` scenes: a short run sizes it for as many as it renders)."""
+    most `warmup_scenes` scenes: a short run sizes it for as many as it renders).
+
+    plan: `warmup_plan`'s result when the job computed it once for all its workers, or the path of
+    the file `write_plan` wrote it to; without it (or for another film) the worker computes it."""
 
     def __init__(self, scene_file: str, variant: str | None, threads: int | None,
-                 warmup_scenes: int = TEMPLATE_WARMUP_SCENES):
+                 warmup_scenes: int = TEMPLATE_WARMUP_SCENES, plan: tuple | str | None = None):
         from synthglass import family_config
         from synthglass.render.variant import select_variant
 
         self.family = family_config.load_family(Path(scene_file))
         self.warmup_scenes = int(warmup_scenes)
+        self.plan = read_plan(plan) if isinstance(plan, str) else plan
         self.variant = select_variant(variant, threads=threads)
         from synthglass.render.template import SceneTemplate  # (imports mitsuba: after the variant)
 
@@ -138,14 +176,10 @@ class RenderWorker:
     # The stages -------------------------------------------------------------------------------
 
     def _size_template(self, settings: RenderSettings) -> None:
-        from synthglass.render.mitsuba import reserve_scenes
-        from synthglass.scene import build_scene
-
-        # Builders always return a scene (they fall back rather than fail): an error here is a bug
-        # and fails the sample like any other.
-        scenes = [build_scene(self.family, seeds.scene_rng(TEMPLATE_WARMUP_SEED, i))
-                  for i in range(self.warmup_scenes)]
-        reserve_scenes(self.template, scenes, *settings.film)
+        if self.plan is None or self.plan[0] != settings.film:
+            self.plan = warmup_plan(self.family, settings, self.warmup_scenes)
+        if self.plan[1] is not None:
+            self.template.reserve_plan(self.plan[1])
         self.sized_for = settings.film
 
     def _build(self, seed: int, index: int):
