@@ -10,6 +10,7 @@ HELP = "render N labelled samples of a scene family (resumes an interrupted run)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from synthglass.job.run import SAMPLES_PER_WORKER
     from synthglass.job.worker import RenderSettings
 
     defaults = RenderSettings()  # the one place of the render defaults
@@ -33,8 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", default=None,
                         help="Mitsuba variant: auto (default), llvm_ad_rgb, scalar_rgb or cuda_ad_rgb")
     parser.add_argument("--workers", type=int, default=1, help="render processes on this machine (default 1)")
-    parser.add_argument("--samples-per-worker", type=int, default=50,
-                        help="replace a worker process after this many samples, to keep memory flat (default 50)")
+    parser.add_argument("--samples-per-worker", type=int, default=SAMPLES_PER_WORKER,
+                        help="replace a worker process after this many samples, to keep memory flat "
+                             f"(default {SAMPLES_PER_WORKER})")
     parser.add_argument("--stall-timeout", type=float, default=None,
                         help="seconds without a result before a worker counts as stalled, is stopped and its "
                              "sample retried (default: the larger of 600 s and 10x the slowest sample so far)")
