@@ -17,7 +17,7 @@ import trimesh
 
 from synthglass import geometry
 from synthglass.scene.types import (
-    Box, Camera, GlassMaterial, Material, Pane, PointLight, Rect, Scene, SkyLight, SunLight, Surface,
+    AreaLight, Box, Camera, GlassMaterial, Material, Pane, PointLight, Rect, Scene, SkyLight, SunLight, Surface,
 )
 from tests.conftest import (
     BRIGHT_BOX_CENTER, CAMERA_ORIGIN, PANE_Z, TINY_HEIGHT, TINY_MAX_DEPTH, TINY_SPP, TINY_WIDTH,
@@ -428,3 +428,43 @@ def test_srgb_tonemap_matches_known_values():
     x = np.linspace(0.0, 1.0, 101)
     np.testing.assert_allclose(srgb_to_linear(linear_to_srgb(x)), x, atol=1e-12)
     assert srgb_to_linear(np.array([188], np.uint8))[0] == pytest.approx(0.5, abs=0.003)
+
+
+def _room_with_lamps(radiance_step: float = 0.0) -> Scene:
+    """The test room lit by its sky and four equal ceiling lamps; radiance_step > 0 makes each lamp's
+    blue a hair brighter than the last, so that no two share a radiance (and a mesh)."""
+    scene = make_room_scene()
+    scene.lights = [light for light in scene.lights if isinstance(light, SkyLight)]
+    for k in range(4):
+        rect = Rect((-1.2 + 0.8 * k, 3.0, 1.5), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.3, 0.3)
+        scene.lights.append(AreaLight(rect, (8.0, 8.0, 8.0 * (1.0 + radiance_step * (k + 1)))))
+    return scene
+
+
+def test_area_lights_of_one_radiance_share_one_emitting_mesh():
+    from synthglass.render.scene_spec import PAD_LIGHT, scene_spec
+
+    scene = _room_with_lamps()
+    scene.lights.append(AreaLight(Rect((0.0, 3.0, 3.5), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.3, 0.3), (2.0, 2.0, 2.0)))
+    emitting = [m for m in scene_spec(scene, W, H, 1, 4, 0).meshes if m.emitter is not None and m.id != PAD_LIGHT]
+    # Named after their first light (index 1: the sky is light 0); the four lamps in one mesh,
+    # picked as often as the four were.
+    assert [m.id for m in emitting] == ["light_1", "light_5"]
+    assert len(emitting[0].faces) == 8 and emitting[0].emitter["sampling_weight"] == 4.0
+    assert len(emitting[1].faces) == 2 and "sampling_weight" not in emitting[1].emitter
+    lamp_corners = np.concatenate([light.rect.corners() for light in scene.lights[1:5]])
+    np.testing.assert_allclose(emitting[0].vertices, lamp_corners, atol=1e-6)
+
+
+def test_merged_lamps_give_the_light_of_separate_ones(render):
+    """The merged mesh samples lamps of one size as picking one lamp, then a point on it, did: the
+    image's mean is the same. Measured over seeds 0-5 at this size (64x48, 16 spp): the two means
+    differ by 0.002-0.13 %; a misplaced or mis-weighted lamp moves them by far more than 1 %."""
+    from synthglass.render.scene_spec import scene_spec
+
+    separate_scene = _room_with_lamps(radiance_step=1e-6)
+    # Four lamp meshes and the pad light.
+    assert sum(m.emitter is not None for m in scene_spec(separate_scene, W, H, 1, 4, 0).meshes) == 4 + 1
+    merged = render(_room_with_lamps(), spp=16, seed=3, width=64, height=48)["rgb_linear"].mean()
+    separate = render(separate_scene, spp=16, seed=3, width=64, height=48)["rgb_linear"].mean()
+    assert abs(merged / separate - 1.0) < 0.01
