@@ -47,9 +47,12 @@ def render_all(out: Path, n: int, width: int, height: int, spp: int) -> dict:
     for family in resources.names(resources.SCENES):
         run = out / family
         command = [sys.executable, "-m", "synthglass", "render", "--scene", family, "--n", str(n),
-                   "--width", str(width), "--height", str(height), "--spp", str(spp), "--out", str(run),
+                   "--width", str(width), "--height", str(height), "--spp", str(spp), "--out", str(run.resolve()),
                    "--no-progress"]
-        subprocess.run(command, check=True)
+        # Run from the output folder: `python -m` puts the working directory first on sys.path, ahead
+        # of PYTHONPATH, and a checkout named on PYTHONPATH must be the one that renders.
+        out.mkdir(parents=True, exist_ok=True)
+        subprocess.run(command, check=True, cwd=out)
         result[family] = fingerprint(run)
         print(f"{family}: {len(result[family])} files", flush=True)
     return result
