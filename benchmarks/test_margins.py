@@ -41,7 +41,7 @@ REPO = Path(__file__).resolve().parents[1]
 RENDER_THRESHOLDS = {
     "room mean sRGB (4 spp)": (">", 40.0),
     "bright box direct radiance": (">", 0.4),
-    "through glass / direct": ("in", (0.75, 1.14)),
+    "lamp through glass / direct": ("in", (0.888, 0.958)),  # 0.923 +- 0.035
     "behind black occluder / direct": ("<", 0.05),
     "texture max abs error": ("<", 0.15),
     "sky looking up": ("in", (1.95, 2.05)),
@@ -79,7 +79,7 @@ def render_quantities(variant: str, seed: int) -> dict[str, float]:
     return {
         "room mean sRGB (4 spp)": float(render(make_room_scene())["rgb"].mean()),
         "bright box direct radiance": clear["direct"],
-        "through glass / direct": clear["through / direct"],
+        "lamp through glass / direct": clear["lamp through / direct"],
         "behind black occluder / direct": clear["behind black / direct"],
         "texture max abs error": t.texture_error(render, seed),
         "sky looking up": t.sky_means(render, seed)["up"],

@@ -17,11 +17,11 @@ import trimesh
 
 from synthglass import geometry
 from synthglass.scene.types import (
-    Box, Camera, GlassMaterial, Material, Pane, PointLight, Rect, Scene, SkyLight, SunLight, Surface,
+    AreaLight, Box, Camera, GlassMaterial, Material, Pane, PointLight, Rect, Scene, SkyLight, SunLight, Surface,
 )
 from tests.conftest import (
     BRIGHT_BOX_CENTER, CAMERA_ORIGIN, PANE_Z, TINY_HEIGHT, TINY_MAX_DEPTH, TINY_SPP, TINY_WIDTH,
-    make_room_scene, pane_rect,
+    make_room_scene, pane_rect, room_camera,
 )
 
 W, H = TINY_WIDTH, TINY_HEIGHT
@@ -76,17 +76,30 @@ def box_pixel_window(scene: Scene, half: int = 2) -> tuple[slice, slice]:
 # lies at least 3 spreads from every measured value. Enough samples per pixel keep the spreads
 # small; where a quantity is a single pixel, it is a small window's mean instead.
 MEASURE_SPP = 256
+# Clear thin glass at normal incidence: n = 1.5, R = 0.04 per interface, T = (1 - R) / (1 + R).
+THIN_GLASS_TRANSMITTANCE = 0.96 / 1.04
+
+
+def lamp_scene(with_pane: bool) -> Scene:
+    """A lamp facing the camera where the bright box stands, the clear pane in front of it or not,
+    and nothing else: no sky, no other surface that the pane could reflect into the camera."""
+    lamp = AreaLight(Rect(BRIGHT_BOX_CENTER, (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), 0.3, 0.3), (1.0, 1.0, 1.0))
+    panes = [Pane(1, "window", pane_rect(), GlassMaterial())] if with_pane else []
+    return Scene("test-lamp", room_camera(), panes, [], [lamp])
 
 
 def clear_glass_quantities(render, seed: int = 1) -> dict[str, float]:
-    """Radiance of the bright box seen directly, through the clear pane, and behind a black sheet."""
+    """Radiance of the bright box seen directly and behind a black sheet (against direct), and of a
+    lamp seen through the clear pane against the lamp seen directly."""
     rows, cols = box_pixel_window(make_room_scene())
-    with_pane, without, blocked = (
+    without, blocked = (
         render(scene, spp=MEASURE_SPP, seed=seed)["rgb_linear"][rows, cols].mean()
-        for scene in (make_room_scene(), make_room_scene(with_pane=False),
-                      make_room_scene(with_pane=False, occluder=True)))
-    return {"direct": float(without), "through / direct": float(with_pane / without),
-            "behind black / direct": float(blocked / without)}
+        for scene in (make_room_scene(with_pane=False), make_room_scene(with_pane=False, occluder=True)))
+    lamp_through, lamp_direct = (
+        render(lamp_scene(with_pane), spp=MEASURE_SPP, seed=seed)["rgb_linear"][rows, cols].mean()
+        for with_pane in (True, False))
+    return {"direct": float(without), "behind black / direct": float(blocked / without),
+            "lamp through / direct": float(lamp_through / lamp_direct)}
 
 
 def texture_error(render, seed: int = 1) -> float:
@@ -172,10 +185,12 @@ def test_two_panes_with_the_same_glass_stay_two_shapes(hits):
 def test_clear_glass_transmits_the_bright_box(render):
     measured = clear_glass_quantities(render)
     assert measured["direct"] > 0.4
-    # Thin glass, n = 1.5, normal incidence: T = 2 (1 - R) / (2 - R)... about 0.92 (R = 0.04 per
-    # interface, inter-reflections included), plus a little reflected sky.
-    # Measured 0.92-0.98 (a 5x5 window of a diffuse box stays noisy at 256 spp): bounds 3 spreads out.
-    assert 0.75 < measured["through / direct"] < 1.14
+    # Thin glass, n = 1.5, normal incidence: R = 0.04 per interface, and with the inter-reflections
+    # T = (1 - R) / (1 + R) = 0.923. Nothing else reaches the camera (see lamp_scene), so the ratio
+    # is T: glass that reflects nothing gives 1, a single interface 0.96, either fails.
+    # Measured over render seeds 1-5 under llvm_ad_rgb and scalar_rgb: 0.9175-0.9270 (spread 0.0095,
+    # the thin-glass sampler's reflect-or-transmit choice); the bounds lie 3 spreads beyond that.
+    assert abs(measured["lamp through / direct"] - THIN_GLASS_TRANSMITTANCE) < 0.035
     assert measured["behind black / direct"] < 0.05
 
 
