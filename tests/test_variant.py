@@ -13,10 +13,20 @@ from synthglass.errors import UserError
 from synthglass.render import variant
 from synthglass.render.variant import LlvmCandidate, find_llvm, llvm_major_version, probe_llvm, select_variant
 
-LLVM_19 = "/usr/lib/x86_64-linux-gnu/libLLVM-19.so"
-LLVM_15 = "/usr/lib/x86_64-linux-gnu/libLLVM-15.so.1"
-needs_llvm_19 = pytest.mark.skipif(not os.path.isfile(LLVM_19), reason="needs libLLVM 19 at " + LLVM_19)
-needs_llvm_15 = pytest.mark.skipif(not os.path.isfile(LLVM_15), reason="needs libLLVM 15 at " + LLVM_15)
+
+def installed_llvm(new_enough: bool) -> str | None:
+    """The first libLLVM that the variant's own search finds (wherever scripts/install-system-deps.sh
+    may have put it) whose name says it is >= MIN_LLVM_MAJOR (new_enough) or older; None if none."""
+    for candidate in variant.llvm_candidates():
+        if candidate.major is not None and (candidate.major >= variant.MIN_LLVM_MAJOR) == new_enough:
+            return candidate.path
+    return None
+
+
+LLVM_NEW = installed_llvm(new_enough=True)
+LLVM_OLD = installed_llvm(new_enough=False)
+needs_llvm_new = pytest.mark.skipif(LLVM_NEW is None, reason=f"no libLLVM >= {variant.MIN_LLVM_MAJOR} found")
+needs_llvm_old = pytest.mark.skipif(LLVM_OLD is None, reason=f"no libLLVM < {variant.MIN_LLVM_MAJOR} found")
 
 
 def run_python(code: str, **env_changes) -> subprocess.CompletedProcess:
@@ -57,32 +67,34 @@ def test_candidates_put_the_users_library_first_then_newest(monkeypatch, tmp_pat
     assert len(real) == len(set(real)), "one entry per library, not per symlink"
 
 
-@needs_llvm_19
-def test_probe_accepts_llvm_19():
-    result = probe_llvm(LLVM_19, use_cache=False)
+@needs_llvm_new
+def test_probe_accepts_a_new_enough_llvm():
+    result = probe_llvm(LLVM_NEW, use_cache=False)
     assert result.ok, result.reason
 
 
-@needs_llvm_15
-def test_probe_rejects_llvm_15_and_the_parent_survives():
-    result = probe_llvm(LLVM_15, use_cache=False)
+@needs_llvm_old
+def test_probe_rejects_an_old_llvm_in_a_child_that_leaves_the_parent_as_it_was():
+    before = os.environ.get(variant.LLVM_PATH_VARIABLE)
+    result = probe_llvm(LLVM_OLD, use_cache=False)
     assert not result.ok
-    # LLVM 15 fails instruction selection and aborts its process: only the child died.
+    # An old LLVM fails instruction selection and aborts its process: the child's, whose
+    # environment alone named the library.
     assert "SIGABRT" in result.reason or "LLVM ERROR" in result.reason, result.reason
-    assert os.getpid() > 0
+    assert os.environ.get(variant.LLVM_PATH_VARIABLE) == before
 
 
 def test_probe_of_a_missing_file_fails():
     assert not probe_llvm("/nonexistent/libLLVM-99.so", use_cache=False).ok
 
 
-@needs_llvm_19
-@needs_llvm_15
+@needs_llvm_new
+@needs_llvm_old
 def test_find_llvm_tries_candidates_in_order_and_reports_the_failures():
-    # major=None: the name does not rule LLVM 15 out, so only its probe can.
-    path, notes = find_llvm([LlvmCandidate(LLVM_15, None), LlvmCandidate(LLVM_19, 19)])
-    assert path == LLVM_19
-    assert len(notes) == 1 and LLVM_15 in notes[0]
+    # major=None: the name does not rule the old LLVM out, so only its probe can.
+    path, notes = find_llvm([LlvmCandidate(LLVM_OLD, None), LlvmCandidate(LLVM_NEW, 19)])
+    assert path == LLVM_NEW
+    assert len(notes) == 1 and LLVM_OLD in notes[0]
 
 
 def test_find_llvm_rejects_old_versions_by_name_without_probing():
@@ -90,18 +102,18 @@ def test_find_llvm_rejects_old_versions_by_name_without_probing():
     assert path is None and notes == ["/nonexistent/libLLVM-14.so (LLVM 14 < 19)"]
 
 
-@needs_llvm_19
+@needs_llvm_new
 def test_probe_results_are_cached_on_disk(tmp_path):
-    probe_llvm(LLVM_19, cache_dir=tmp_path, use_cache=False)
+    probe_llvm(LLVM_NEW, cache_dir=tmp_path, use_cache=False)
     cache_file = tmp_path / "variant-probes.json"
     entries = json.loads(cache_file.read_text())
-    (key,) = [k for k in entries if os.path.realpath(LLVM_19) in k]
+    (key,) = [k for k in entries if os.path.realpath(LLVM_NEW) in k]
     assert entries[key]["ok"] is True
     # A second process-start reads the file instead of probing: mark the entry and see it come back.
     entries[key] = {"ok": False, "reason": "from the disk cache"}
     cache_file.write_text(json.dumps(entries))
     variant._memory_cache.clear()
-    assert probe_llvm(LLVM_19, cache_dir=tmp_path).reason == "from the disk cache"
+    assert probe_llvm(LLVM_NEW, cache_dir=tmp_path).reason == "from the disk cache"
     variant._memory_cache.clear()
 
 
@@ -118,7 +130,7 @@ def test_no_working_llvm_falls_back_to_scalar_with_one_warning_line():
     assert "scalar_rgb" in lines[0] and "libllvm19" in lines[0] and "DRJIT_LIBLLVM_PATH" in lines[0]
 
 
-@needs_llvm_19
+@needs_llvm_new
 def test_auto_finds_a_working_llvm_in_a_fresh_process():
     result = run_python(
         "import os\n"
@@ -135,17 +147,17 @@ def test_auto_finds_a_working_llvm_in_a_fresh_process():
     assert result.stderr.strip() == ""
 
 
-@needs_llvm_15
+@needs_llvm_old
 def test_a_broken_user_llvm_is_replaced_with_a_one_line_note():
     result = run_python(
         "from synthglass.render.variant import select_variant\n"
         "print(select_variant('llvm_ad_rgb', cache_dir=None))\n",
-        DRJIT_LIBLLVM_PATH=LLVM_15,
+        DRJIT_LIBLLVM_PATH=LLVM_OLD,
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "llvm_ad_rgb"
     lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and LLVM_15 in lines[0]
+    assert len(lines) == 1 and LLVM_OLD in lines[0]
 
 
 def test_importing_changes_nothing():
