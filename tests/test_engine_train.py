@@ -348,9 +348,24 @@ def test_a_run_saved_before_new_fields_resumes_and_may_stop_validating(pretraine
     for source in payload["train_config"]["data"]["sources"]:
         del source["validate"]
     checkpoints.save(run / "last.pt", {key: value for key, value in payload.items() if key != "format"})
-    for extra in ((), ("data.sources.0.validate=false",)):
-        train(smoke_config(rendered, "model.overrides.channels=16", *extra), run, resume=True, device="cpu",
-              origin="test")
+    # The missing fields resume at their defaults: a run saved before mix_per_batch mixed by epoch.
+    with pytest.raises(UserError, match="data.mix_per_batch"):
+        train(smoke_config(rendered, "model.overrides.channels=16", "data.mix_per_batch=true"), run,
+              resume=True, device="cpu", origin="test")
+    step = payload["progress"]["step"]
+    # The saved run stopped at max_steps one batch before the end of its last epoch.
+    summary = train(smoke_config(rendered, "model.overrides.channels=16"), run, resume=True, device="cpu",
+                    origin="test")
+    assert summary["steps"] == step + 1 and summary["finished"]
+    saved = torch.load(run / "last.pt", weights_only=True)
+    assert saved["progress"]["step"] == step + 1
+    assert saved["train_config"]["data"]["mix_per_batch"] is False
+    assert saved["train_config"]["data"]["sources"][0]["validate"] is True
+    # `validate` changes no result: the finished run resumes under the other value too.
+    summary = train(smoke_config(rendered, "model.overrides.channels=16", "data.sources.0.validate=false"), run,
+                    resume=True, device="cpu", origin="test")
+    assert summary["steps"] == step + 1 and summary["finished"]
+    assert [row["step"] for row in read_csv(run / "train.csv")] == [str(n) for n in range(1, step + 2)]
 
 
 def test_resume_refuses_a_changed_config_and_a_missing_run(rendered, pretrained, tmp_path):
