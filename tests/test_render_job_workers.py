@@ -96,24 +96,28 @@ def test_a_worker_killed_mid_run_costs_one_attempt_not_the_run(reference, tmp_pa
     out = tmp_path / "worker-killed"
     job = subprocess.Popen(command(out, "--samples-per-worker", "4"), stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
-    killed = None
+    failures = out / "failures-0-of-1.jsonl"
+    killed, finished_when_killed = [], 0
     deadline = time.time() + 300
-    while killed is None and time.time() < deadline and job.poll() is None:
-        if list(out.glob("0*")):  # the first worker is past its start-up and busy with a sample
-            for pid in worker_pids(job.pid):
+    # A worker killed while it renders costs one failed attempt, retried. Killed in the moment
+    # between two samples, it holds nothing to retry: then kill the next worker once it is busy,
+    # until a sample was retried.
+    while not failures.is_file() and time.time() < deadline and job.poll() is None:
+        finished = len(list(out.glob("0*")))
+        if finished > finished_when_killed:  # a worker is past its start-up and busy with a sample
+            busy = worker_pids(job.pid)
+            for pid in busy:
                 os.kill(pid, signal.SIGKILL)
-                killed = pid
+            killed += busy
+            if busy:
+                finished_when_killed = finished
         time.sleep(0.02)
     stdout, stderr = job.communicate(timeout=600)
-    assert killed is not None
+    assert killed
     assert job.returncode == 0, stderr
-    # Killed while it renders (nearly always): one failed attempt, retried. Killed in the moment
-    # between two samples, it held nothing to retry. Either way the run completes.
-    failures = out / "failures-0-of-1.jsonl"
-    if failures.is_file():
-        records = [json.loads(line) for line in failures.read_text().splitlines()]
-        assert all("killed by SIGKILL" in r["error"] and r["attempt"] == 1 for r in records)
-        assert "killed by SIGKILL" in stdout + stderr and "attempt 1" in stdout + stderr
+    records = [json.loads(line) for line in failures.read_text().splitlines()]
+    assert records and all("killed by SIGKILL" in r["error"] and r["attempt"] == 1 for r in records)
+    assert "killed by SIGKILL" in stdout + stderr and "attempt 1" in stdout + stderr
     assert sample_bytes(out) == reference
 
 
