@@ -32,7 +32,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +40,7 @@ from typing import Callable, ClassVar
 import numpy as np
 import yaml
 
-from synthglass import typed_config
+from synthglass import atomic, typed_config
 from synthglass.errors import UserError
 from synthglass.typed_config import (
     ConfigError,
@@ -745,9 +744,7 @@ def write_derived_family(folder: Path, stem: str, data: dict) -> Path:
     path = folder / f"{stem}-{config_digest(data, 8)}.yaml"
     if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        temporary.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-        os.replace(temporary, path)
+        atomic.write_text(path, yaml.safe_dump(data, sort_keys=False))
     return path
 
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
+from synthglass import atomic
 from synthglass.errors import UserError
 
 NAME = "preview"
@@ -46,9 +46,8 @@ def run(args: argparse.Namespace) -> int:
     titles = ["RGB", "glass panes", f"glass depth 0-{depth_max:.1f} m", "centerness"]
     sheet = viz.contact_sheet(rows, labels, titles, tile_width=args.width)
     out.parent.mkdir(parents=True, exist_ok=True)
-    temporary = out.with_name(f".{out.name}.{os.getpid()}.tmp.png")
-    sheet.save(temporary)
-    os.replace(temporary, out)
+    with atomic.replacing(out, suffix=".tmp.png") as temporary:
+        sheet.save(temporary)
     shown = (f"showing {len(samples)} of {len(finished)} samples; --count N to change"
              if len(samples) < len(finished) else f"{len(samples)} sample{'s' if len(samples) != 1 else ''}")
     print(f"wrote {out} ({shown})")

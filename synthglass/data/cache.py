@@ -8,11 +8,11 @@ read a partial entry. The cache folder is the caller's (never inside the dataset
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from synthglass import atomic
 from synthglass.formats import gs3d
 
 _VERSION = "1"
@@ -72,8 +72,7 @@ class FrameCache:
     def _write(self, entry: Path, stamp: str, frame: gs3d.GS3DFrame) -> None:
         self.cache_dir.mkdir(parents=True, exist_ok=True)
         ids = sorted(frame.planes)
-        temporary = entry.with_name(f".{entry.name}.{os.getpid()}.tmp")
-        with open(temporary, "wb") as handle:
+        with atomic.replacing(entry) as temporary, open(temporary, "wb") as handle:
             np.savez(
                 handle, stamp=np.array(stamp), image=frame.image, mask=frame.mask,
                 glass_depth=frame.glass_depth, centerness=frame.centerness, K=frame.K,
@@ -81,4 +80,3 @@ class FrameCache:
                 normals=np.array([frame.planes[i][0] for i in ids], dtype=np.float64).reshape(-1, 3),
                 offsets=np.array([frame.planes[i][1] for i in ids], dtype=np.float64),
             )
-        os.replace(temporary, entry)

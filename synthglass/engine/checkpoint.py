@@ -18,11 +18,11 @@ the target (`os.replace`), so a run killed while saving leaves the previous file
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 
 import torch
 
+from synthglass import atomic
 from synthglass.errors import UserError
 from synthglass.model import network
 
@@ -37,16 +37,8 @@ def save(path: Path | str, payload: dict) -> None:
     """Write `payload` to `path` atomically (temporary file, fsync, os.replace)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(temporary, "wb") as handle:
-            torch.save({"format": FORMAT, **payload}, handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temporary, path)
-    finally:
-        if temporary.exists():
-            temporary.unlink()
+    with atomic.replacing(path, fsync=True) as temporary, open(temporary, "wb") as handle:
+        torch.save({"format": FORMAT, **payload}, handle)
 
 
 def load(path: Path | str) -> dict:

@@ -11,9 +11,10 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 import warnings
 from pathlib import Path
+
+from synthglass import atomic
 
 
 class CsvLog:
@@ -57,9 +58,7 @@ def _rewrite(path: Path, columns: list[str], rows: list[dict]) -> None:
     writer.writerow(columns)
     for row in rows:
         writer.writerow([row.get(column, "") for column in columns])
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(buffer.getvalue(), encoding="utf-8")
-    os.replace(temporary, path)
+    atomic.write_text(path, buffer.getvalue())
 
 
 def _cell(value) -> str:

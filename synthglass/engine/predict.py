@@ -20,14 +20,13 @@ the pixel's colour, one vertex per glass pixel with a depth).
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from synthglass import geometry, viz
+from synthglass import atomic, geometry, viz
 from synthglass.family_config import REAL_FOV_X_DEG
 from synthglass.data.schema import IMAGENET_MEAN, IMAGENET_STD
 from synthglass.engine import evaluate
@@ -99,13 +98,7 @@ def write_ply(path: Path, points: np.ndarray, colors: np.ndarray) -> None:
               "comment synthglass predicted glass, OpenCV camera frame (x right, y down, z forward), metres\n"
               f"element vertex {len(points)}\nproperty float x\nproperty float y\nproperty float z\n"
               "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
-    _atomic_bytes(path, header.encode("ascii") + vertices.tobytes())
-
-
-def _atomic_bytes(path: Path, content: bytes) -> None:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_bytes(content)
-    os.replace(temporary, path)
+    atomic.write_bytes(path, header.encode("ascii") + vertices.tobytes())
 
 
 def overlay(rgb: np.ndarray, result: GlassInstances) -> np.ndarray:

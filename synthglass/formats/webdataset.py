@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 from urllib.parse import quote, unquote
 
+from synthglass import atomic
 from synthglass.errors import DataError, UserError
 from synthglass.formats import jsonio, native
 from synthglass.formats.export_gs3d import run_identity
@@ -87,21 +88,13 @@ def _tar_info(name: str, size: int) -> tarfile.TarInfo:
 
 def write_shard(path: Path, samples: list[tuple[str, dict[str, Path]]]) -> None:
     """Write (key, files) samples into the tar `path`: via a temporary file, fsynced, renamed."""
-    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(temporary, "wb") as handle:
-            with tarfile.open(fileobj=handle, mode="w", format=tarfile.PAX_FORMAT) as tar:
-                for key, files in samples:
-                    for relative, source in files.items():
-                        with open(source, "rb") as data:
-                            size = os.fstat(data.fileno()).st_size
-                            tar.addfile(_tar_info(member_name(key, relative), size), data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
+    with atomic.replacing(path, fsync=True) as temporary, open(temporary, "wb") as handle:
+        with tarfile.open(fileobj=handle, mode="w", format=tarfile.PAX_FORMAT) as tar:
+            for key, files in samples:
+                for relative, source in files.items():
+                    with open(source, "rb") as data:
+                        size = os.fstat(data.fileno()).st_size
+                        tar.addfile(_tar_info(member_name(key, relative), size), data)
 
 
 def _check_target(run_dir: Path, out_dir: Path, samples_per_shard: int) -> dict:

@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from synthglass import atomic
 from synthglass.identity import config_digest
 from synthglass.study.sources import BASELINE_TITLES
 
@@ -120,7 +121,5 @@ def study_baselines(folder: Path, target: Path, target_identity: dict, train_bas
         rows.append(row)
     folder.mkdir(parents=True, exist_ok=True)
     record = {"format": RECORD_FORMAT, "identity_sha": key, "identity": identity, "baselines": rows}
-    temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(json.dumps(record, indent=1, sort_keys=True, allow_nan=True) + "\n", encoding="utf-8")
-    temporary.replace(path)
+    atomic.write_text(path, json.dumps(record, indent=1, sort_keys=True, allow_nan=True) + "\n")
     return rows

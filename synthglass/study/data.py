@@ -21,7 +21,7 @@ import os
 import shutil
 from pathlib import Path
 
-from synthglass import family_config
+from synthglass import atomic, family_config
 from synthglass.errors import UserError
 from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
@@ -135,7 +135,7 @@ def _link_or_copy(source: str, target: str) -> None:
 
 def link_view(pool: Path, view: Path, n: int) -> None:
     """`view`: config.yaml and sample folders 0..n-1 of `pool`, hard-linked, then `.complete`."""
-    temporary = view.with_name(f".{view.name}.{os.getpid()}.tmp")
+    temporary = atomic.temporary_sibling(view)
     shutil.rmtree(temporary, ignore_errors=True)
     temporary.mkdir(parents=True)
     _link_or_copy(str(pool / "config.yaml"), str(temporary / "config.yaml"))
@@ -220,7 +220,7 @@ def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity
     family_file = family_config.write_derived_family(cache / "families", "proxy_target", identity["family"])
     render = proxy_render_folder(identity, cache)
     render_run(family_file, render, proxy.n, proxy.seed, proxy.render)
-    assembling = root.with_name(f".{root.name}.{os.getpid()}.tmp")
+    assembling = atomic.temporary_sibling(root)
     shutil.rmtree(assembling, ignore_errors=True)
     summary = export_run(render, assembling, test_fraction=proxy.test_fraction,
                          frames_per_sequence=proxy.frames_per_sequence)

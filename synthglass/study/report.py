@@ -11,10 +11,10 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from synthglass import atomic
 from synthglass.study.sources import BASELINE_PREFIX
 from synthglass.study.sources import title as source_title
 
@@ -107,9 +107,7 @@ def write_group_csv(path: Path, rows: list[CellRow], metric_names: list[str]) ->
 
 
 def _write_text(path: Path, text: str) -> None:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(text, encoding="utf-8")
-    temporary.replace(path)
+    atomic.write_text(path, text)
 
 
 # ----------------------------------------------------------------------------- aggregation

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import yaml
 
+from synthglass import atomic
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, differences
 from synthglass.study import cells as study_cells, data as study_data, report as study_report
@@ -45,13 +46,9 @@ PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot
 
 def write_json_atomic(path: Path, value) -> None:
     """JSON to a temporary file in the same folder, flushed to disk, then renamed over `path`."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(temporary, "w", encoding="utf-8") as handle:
+    with atomic.replacing(path, fsync=True) as temporary, open(temporary, "w", encoding="utf-8") as handle:
         json.dump(value, handle, indent=1, sort_keys=True, allow_nan=True)
         handle.write("\n")
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
 
 
 def _read_json(path: Path):

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from synthglass import viz
+from synthglass import atomic, viz
 
 
 def _glass_tile(rgb: np.ndarray, glass: np.ndarray) -> np.ndarray:
@@ -62,7 +62,6 @@ def prediction_sheet(path: Path, target: Path, checkpoints: dict[str, Path], fra
         titles += [f"{label}: glass", f"{label}: depth"]
     sheet = viz.contact_sheet(rows, names, titles, tile_width=tile_width)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    sheet.save(temporary)
-    temporary.replace(path)
+    with atomic.replacing(path, suffix=".tmp.png") as temporary:
+        sheet.save(temporary)
     return path
