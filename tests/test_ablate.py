@@ -18,6 +18,7 @@ from PIL import Image
 
 from synthglass.cli import main
 from synthglass.engine import data as engine_data
+from synthglass.engine.metrics import by_name as metric_by_name
 from synthglass.engine import train_config
 from synthglass.engine.evaluate import METRIC_NAMES
 from synthglass.errors import UserError
@@ -457,7 +458,7 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     assert len(table) == len(rows) + 4  # the cells' rows, then the four baselines
     assert [row[0] for row in table[-4:]] == list(BASELINE_TITLES.values())
     for name in config.report.table_metrics:
-        title = study_report.METRIC_TITLES[name] + " "
+        title = metric_by_name(name).title + " "
         column = header.index(next(h for h in header if h.startswith(title)))
         assert any(row[column].startswith("**") for row in table), name
     assert_png(out / "plot_real_fraction.png")

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from synthglass.engine import metrics as engine_metrics
 from synthglass.engine.metrics import MetricAccumulator, depth_metrics, segmentation_metrics
 
 # 2 x 3 image: glass in the first two pixels of the top row.
@@ -90,3 +91,21 @@ def test_torch_tensors_are_accepted():
     torch = pytest.importorskip("torch")
     from_tensors = segmentation_metrics(torch.tensor(PROB)[None], torch.tensor(GT, dtype=torch.bool))
     assert from_tensors == pytest.approx(segmentation_metrics(PROB, GT))
+
+
+def test_every_metric_has_one_record_whose_direction_its_definition_bears_out():
+    records = engine_metrics.METRICS
+    assert len({m.name for m in records}) == len(records)
+    good_seg, poor_seg = segmentation_metrics(PROB > 0.5, GT), segmentation_metrics(1.0 - PROB, GT)
+    depth = np.array([[2.0, 3.0, 0.0], [4.0, 5.0, 6.0]])
+    good_depth, poor_depth = depth_metrics(depth * 1.05, depth), depth_metrics(depth * 2.0, depth)
+    kinds = {engine_metrics.SEGMENTATION: (good_seg, poor_seg), engine_metrics.DEPTH: (good_depth, poor_depth)}
+    for kind, (good, poor) in kinds.items():
+        assert [m.key for m in records if m.kind == kind] == list(good)
+    for metric in records:
+        good, poor = kinds[metric.kind]
+        assert good[metric.key] != poor[metric.key], metric.name
+        assert (good[metric.key] > poor[metric.key]) == metric.higher_is_better, metric.name
+    assert engine_metrics.by_name("depth_mae").kind == engine_metrics.DEPTH
+    with pytest.raises(KeyError, match="seg_mae"):
+        engine_metrics.by_name("accuracy")

@@ -25,9 +25,9 @@ from synthglass.errors import UserError
 from synthglass.formats import jsonio
 from synthglass.model import network, plane_ops
 
-# Flat names of the metrics in logs (segmentation and depth both have an "mae").
-SEGMENTATION_NAMES = {"iou": "iou", "f1": "f1", "fbeta": "fbeta", "mae": "seg_mae", "ber": "ber"}
-DEPTH_NAMES = {key: ("depth_mae" if key == "mae" else key) for key in metrics.DEPTH_KEYS}
+# Flat names of the metrics by their keys in the per-image dicts (metrics.METRICS).
+SEGMENTATION_NAMES = {m.key: m.name for m in metrics.METRICS if m.kind == metrics.SEGMENTATION}
+DEPTH_NAMES = {m.key: m.name for m in metrics.METRICS if m.kind == metrics.DEPTH}
 
 
 def plane_depth(plane: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
@@ -106,7 +106,7 @@ def image_records(model: torch.nn.Module, loader, device: torch.device, amp: str
     return records, loss_sum, count
 
 
-METRIC_NAMES = tuple(SEGMENTATION_NAMES.values()) + tuple(DEPTH_NAMES.values())
+METRIC_NAMES = tuple(m.name for m in metrics.METRICS)
 
 
 def mean_metrics(records: list[dict]) -> dict[str, float]:

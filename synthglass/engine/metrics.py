@@ -2,7 +2,8 @@
 
 Pure functions of one image (H x W arrays: numpy, or anything `numpy.asarray` takes, torch
 tensors included, on any device) returning named dicts, and `MetricAccumulator`, the mean over
-images. No torch import.
+images. No torch import. `METRICS` holds one `Metric` record per metric: its flat name, title,
+direction and kind, for every log, report and table.
 
 Segmentation (`segmentation_metrics`), prediction = prob >= 0.5:
 - iou = TP / (TP + FP + FN), f1 = 2 TP / (2 TP + FP + FN): 1 when ground truth and prediction are
@@ -21,6 +22,7 @@ which `MetricAccumulator` skips.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,8 +30,56 @@ THRESHOLD = 0.5
 FBETA_SQUARED = 0.3
 FBETA_THRESHOLDS = np.arange(256) / 255.0
 INVALID_DEPTH_M = 1e-3
-SEGMENTATION_KEYS = ("iou", "f1", "fbeta", "mae", "ber")
-DEPTH_KEYS = ("abs_rel", "mae", "rmse", "delta1", "delta2", "delta3")
+
+SEGMENTATION = "segmentation"
+DEPTH = "depth"
+
+
+@dataclass(frozen=True)
+class Metric:
+    """Everything said about one metric, in one place.
+
+    key: its key in `segmentation_metrics` or `depth_metrics`; name: its flat name in logs,
+    eval reports and study tables (unique: segmentation and depth both have a "mae"); title: its
+    column heading; higher_is_better: which way is better (bold best values, the sign of knob
+    contributions, the hardest test groups); kind: SEGMENTATION (a mean over all images) or
+    DEPTH (a mean over the images with a depth label); decimals: places shown in tables.
+    """
+
+    key: str
+    name: str
+    title: str
+    higher_is_better: bool
+    kind: str
+    decimals: int = 3
+
+
+METRICS = (
+    Metric("iou", "iou", "IoU", True, SEGMENTATION),
+    Metric("f1", "f1", "F1", True, SEGMENTATION),
+    Metric("fbeta", "fbeta", "max F_beta", True, SEGMENTATION),
+    Metric("mae", "seg_mae", "MAE (seg)", False, SEGMENTATION),
+    Metric("ber", "ber", "BER", False, SEGMENTATION, decimals=2),  # percent
+    Metric("abs_rel", "abs_rel", "Abs. Rel.", False, DEPTH),
+    Metric("mae", "depth_mae", "MAE (depth)", False, DEPTH),
+    Metric("rmse", "rmse", "RMSE", False, DEPTH),
+    Metric("delta1", "delta1", "δ1", True, DEPTH),
+    Metric("delta2", "delta2", "δ2", True, DEPTH),
+    Metric("delta3", "delta3", "δ3", True, DEPTH),
+)
+"""Every metric, segmentation first, in the order of logs, reports and tables."""
+BY_NAME = {metric.name: metric for metric in METRICS}
+SEGMENTATION_KEYS = tuple(metric.key for metric in METRICS if metric.kind == SEGMENTATION)
+DEPTH_KEYS = tuple(metric.key for metric in METRICS if metric.kind == DEPTH)
+
+
+def by_name(name: str) -> Metric:
+    """The metric of a flat name; for any other name a KeyError that lists the known ones (a
+    name without a record must never be ranked as if higher were better)."""
+    try:
+        return BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"unknown metric {name!r}; known: {', '.join(BY_NAME)}") from None
 
 
 def _image(x, name: str) -> np.ndarray:

@@ -15,16 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from synthglass import atomic
+from synthglass.engine.metrics import DEPTH, by_name
 from synthglass.study.sources import BASELINE_PREFIX
 from synthglass.study.sources import title as source_title
 
-LOWER_IS_BETTER = frozenset({"seg_mae", "ber", "abs_rel", "depth_mae", "rmse"})
-"""Flat metric names (engine.evaluate.METRIC_NAMES) where smaller is better."""
-DEPTH_METRICS = frozenset({"abs_rel", "depth_mae", "rmse", "delta1", "delta2", "delta3"})
-"""Flat metric names that are means over the images with a depth label (the rest: over all images)."""
-METRIC_TITLES = {"iou": "IoU", "f1": "F1", "fbeta": "max F_beta", "seg_mae": "MAE (seg)", "ber": "BER",
-                 "abs_rel": "Abs. Rel.", "depth_mae": "MAE (depth)", "rmse": "RMSE", "delta1": "δ1",
-                 "delta2": "δ2", "delta3": "δ3"}
 CSV_FIELDS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off", "mix_ratio",
               "seed", "target", "status", "error", "train_steps", "train_seconds", "pretrain_seconds",
               "eval_seconds", "test_images", "checkpoint", "config")
@@ -161,7 +155,7 @@ def contributions(all_on: Group, knob_off: Group, metric: str) -> list[float]:
     flipped for lower-is-better metrics, so that positive always means the knob helps."""
     on = {row.seed: row.metrics.get(metric, math.nan) for row in all_on.finished}
     off = {row.seed: row.metrics.get(metric, math.nan) for row in knob_off.finished}
-    sign = -1.0 if metric in LOWER_IS_BETTER else 1.0
+    sign = 1.0 if by_name(metric).higher_is_better else -1.0
     values = [sign * (on[seed] - off[seed]) for seed in sorted(set(on) & set(off))]
     return [v for v in values if not math.isnan(v)]
 
@@ -186,7 +180,7 @@ def contribution(all_on: Group, knob_off: Group, metric: str) -> tuple[float, fl
 
 
 def _images_of(scores: dict[str, float], metric: str) -> float:
-    return scores.get("depth_images" if metric in DEPTH_METRICS else "images") or 0
+    return scores.get("depth_images" if by_name(metric).kind == DEPTH else "images") or 0
 
 
 def pooled(row: CellRow, metric: str, test_groups: list[str]) -> float:
@@ -212,7 +206,7 @@ def hardest_test_groups(groups: list[Group], metric: str, count: int) -> list[st
                 if not math.isnan(value):
                     values.setdefault(name, []).append(value)
     means = {name: sum(v) / len(v) for name, v in values.items()}
-    sign = -1.0 if metric in LOWER_IS_BETTER else 1.0
+    sign = 1.0 if by_name(metric).higher_is_better else -1.0
     return sorted(means, key=lambda name: (sign * means[name], name))[:count]
 
 
@@ -259,7 +253,11 @@ def hardest_groups_table(described: list[tuple[list[str], Group]], headers: list
 
 
 def _decimals(metric: str) -> int:
-    return 2 if metric == "ber" else 3
+    return by_name(metric).decimals
+
+
+def _arrow(metric: str) -> str:
+    return "↑" if by_name(metric).higher_is_better else "↓"
 
 
 def format_value(mean: float, std: float, metric: str) -> str:
@@ -276,12 +274,12 @@ def best_values(groups: list[Group], metric: str) -> float:
     means = [round(g.mean(metric), _decimals(metric)) for g in groups if not math.isnan(g.mean(metric))]
     if not means:
         return math.nan
-    return min(means) if metric in LOWER_IS_BETTER else max(means)
+    return max(means) if by_name(metric).higher_is_better else min(means)
 
 
 def markdown_table(headers: list[str], described: list[tuple[list[str], Group]], metrics: list[str]) -> str:
     """A table: descriptor columns, a seeds column, one column per metric (↑/↓), best in bold."""
-    arrows = [f"{METRIC_TITLES.get(m, m)} {'↓' if m in LOWER_IS_BETTER else '↑'}" for m in metrics]
+    arrows = [f"{by_name(m).title} {_arrow(m)}" for m in metrics]
     lines = ["| " + " | ".join(headers + ["seeds"] + arrows) + " |",
              "| " + " | ".join(["---"] * len(headers) + ["---:"] * (1 + len(metrics))) + " |"]
     groups = [group for _, group in described]
@@ -363,7 +361,7 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
         lines += ["What each knob buys (metric with every knob on minus metric with the knob off, per "
                   "training seed, then mean ± standard deviation over seeds; sign flipped for ↓ metrics: "
                   "positive = the knob helps):", ""]
-        header = ["knob", "source"] + [METRIC_TITLES.get(m, m) for m in plot_metrics]
+        header = ["knob", "source"] + [by_name(m).title for m in plot_metrics]
         rule = ["---", "---"] + ["---:"] * len(plot_metrics)
         lines += ["| " + " | ".join(header) + " |", "| " + " | ".join(rule) + " |"]
         for source, group, baseline in study.knobs:
@@ -396,8 +394,7 @@ def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[s
                   "first table's value); the image count of each column is in brackets. A gap between "
                   "two rows that one group carries is a gap on those images only.", ""]
         for metric, table in tables:
-            arrow = "↓" if metric in LOWER_IS_BETTER else "↑"
-            lines += [f"### {METRIC_TITLES.get(metric, metric)} {arrow}", "", table, ""]
+            lines += [f"### {by_name(metric).title} {_arrow(metric)}", "", table, ""]
         if "sheet_hardest" in plots:
             lines += ["The frames of these groups (the hardest of each metric first), predicted by the "
                       "cells of the contact sheet below:", "",
@@ -438,8 +435,8 @@ def _panels(plt, metrics: list[str], title: str):
 
 
 def _label(metric: str) -> str:
-    better = "lower" if metric in LOWER_IS_BETTER else "higher"
-    return f"{METRIC_TITLES.get(metric, metric)} ({better} is better)"
+    better = "higher" if by_name(metric).higher_is_better else "lower"
+    return f"{by_name(metric).title} ({better} is better)"
 
 
 def _finish(plt, figure, path: Path) -> None:
@@ -542,7 +539,7 @@ def plot_knobs(path: Path, pairs: list[tuple[str, Group, Group]], metrics: list[
         axis.axhline(0.0, color="black", linewidth=0.8)
         axis.set_xticks(range(len(knobs)))
         axis.set_xticklabels(knobs, rotation=30, ha="right", fontsize=8)
-        axis.set_ylabel(f"{METRIC_TITLES.get(metric, metric)} gained by the knob (+ = helps)")
+        axis.set_ylabel(f"{by_name(metric).title} gained by the knob (+ = helps)")
         axis.grid(alpha=0.3, axis="y")
     axes[0].legend(fontsize=7)
     _finish(plt, figure, path)
