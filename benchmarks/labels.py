@@ -19,7 +19,7 @@ import numpy as np
 from synthglass import geometry
 from synthglass.labels.centerness import centerness_map
 from synthglass.labels.compute import compute_labels
-from synthglass.labels.raycast import RectSet, cast_pixel_rays
+from synthglass.scene.raycast import RectSet, cast_pixel_rays
 from synthglass.scene.types import Box, Camera, Material, Pane, Rect, Scene, Surface
 
 X, Y, Z = np.eye(3)

@@ -12,9 +12,9 @@ import pytest
 from synthglass.cli import main
 from synthglass.family_config import KNOBS, Choice, IntRange, Range, load_family, with_knob_off
 from synthglass.labels.compute import compute_labels
-from synthglass.labels.raycast import RectSet, cast_pixel_rays
 from synthglass.render.sensor import sensor_active
 from synthglass.scene import AreaLight, SkyLight, SunLight, build_scene, scene_rng
+from synthglass.scene.raycast import RectSet, cast_pixel_rays
 from synthglass.scene.materials import NEUTRAL_GREYS
 from tests.test_scene import coplanar_overlaps, flatten, same
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from synthglass import geometry
-from synthglass.labels.raycast import RectSet, cast_pixel_rays, intersect_rays, pixel_boxes
+from synthglass.scene.raycast import RectSet, cast_pixel_rays, intersect_rays, pixel_boxes
 from synthglass.scene.types import Box, Rect
 
 WIDTH, HEIGHT, FOV_X = 41, 33, 60.0  # odd sizes: the central column and row have r_x = r_y = 0

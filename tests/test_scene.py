@@ -465,7 +465,7 @@ def segment_hits_box(start, end, box: Box) -> bool:
 def test_vectorised_visibility_helpers_agree_with_the_scalar_ones(scenes):
     """BoxArray and the builders' batched rect sets (their fast paths) against a per-box slab test,
     sampling's per-box point test and the labels' rect sets."""
-    from synthglass.labels.raycast import RectSet, intersect_rays
+    from synthglass.scene.raycast import RectSet, intersect_rays
     from synthglass.scene.sampling import BoxArray, point_in_box
     from synthglass.scene.visibility import nearest_hits
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from synthglass import geometry
-from synthglass.labels.raycast import RectSet, cast_pixel_rays
+from synthglass.scene.raycast import RectSet, cast_pixel_rays
 from synthglass.scene.types import AreaLight, Scene
 from synthglass.scene.visibility import pane_shapes
 

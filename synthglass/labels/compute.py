@@ -30,7 +30,7 @@ import numpy as np
 
 from synthglass import geometry
 from synthglass.labels.centerness import centerness_map
-from synthglass.labels.raycast import RectSet, cast_pixel_rays
+from synthglass.scene.raycast import RectSet, cast_pixel_rays
 from synthglass.scene.types import AreaLight, Pane, Scene
 from synthglass.scene.visibility import pane_shapes, plane_indices
 

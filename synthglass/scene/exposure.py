@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.labels.raycast import RectSet
 from synthglass.scene.lighting import luminance
+from synthglass.scene.raycast import RectSet
 from synthglass.scene.types import AreaLight, Camera, Light, Pane, SkyLight, SunLight, Surface
 from synthglass.scene.visibility import T_MIN, camera_rays, nearest_hits, pane_shapes
 

@@ -15,13 +15,13 @@ from typing import Callable
 import numpy as np
 
 from synthglass.family_config import FamilyConfig, fixed_camera
-from synthglass.labels.raycast import RectSet
 from synthglass.scene.exposure import metered_exposure_ev
 from synthglass.scene.exterior import build_exterior
 from synthglass.scene.furniture import place_furniture
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea, sample_lights, split_at_partitions
 from synthglass.scene.materials import Palette, scene_palette
+from synthglass.scene.raycast import RectSet
 from synthglass.scene.room import GlassElement, frame_surfaces, shell_rects
 from synthglass.scene.sampling import Area, Streams, spawn_streams
 from synthglass.scene.types import Box, Pane, Rect, Scene, Surface

@@ -26,8 +26,8 @@ import numpy as np
 
 from synthglass import geometry
 from synthglass.family_config import CameraConfig, Range, weighted_index
-from synthglass.labels.raycast import RectSet, intersect_rays
 from synthglass.scene.furniture import FurnitureItem
+from synthglass.scene.raycast import RectSet, intersect_rays
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import UP, Area, BoxArray, bernoulli, point_in_box
 from synthglass.scene.types import Box, Camera, Rect

@@ -1,9 +1,9 @@
 """Few-ray visibility queries for the builders: is glass really in view, how many glass planes does
 the camera see, does a ray cross two panes, what does the exposure meter see. World frame, numpy.
 
-Rect sets and the intersection rule are `synthglass.labels.raycast`'s (`RectSet.batched`, whose boxes are
-built all at once, `RectSet.hit_matrix` and `intersect_rays`): the builders ask a few hundred rays
-at a time against a whole scene, one matrix product per chunk of rays.
+Rect sets and the intersection rule are `synthglass.scene.raycast`'s (`RectSet.batched`, whose
+boxes are built all at once, `RectSet.hit_matrix` and `intersect_rays`): the builders ask a few
+hundred rays at a time against a whole scene, one matrix product per chunk of rays.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from synthglass import geometry
-from synthglass.labels.raycast import RectSet, intersect_rays
+from synthglass.scene.raycast import RectSet, intersect_rays
 from synthglass.scene.types import Box, Camera, Pane, Rect
 
 # Rays start on surfaces (shadow and bounce rays): hits nearer than this are the surface itself.

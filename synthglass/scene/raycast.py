@@ -24,14 +24,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from synthglass import geometry
-
-if TYPE_CHECKING:
-    from synthglass.scene.types import Box, Rect
+from synthglass.scene.types import Box, Rect
 
 # Rects closer than this to the camera centre (metres) are tested on every pixel: no bounding box.
 _NEAR_DISTANCE = 1e-9
@@ -63,8 +61,6 @@ class RectSet:
     def from_shapes(cls, shapes: Sequence[Rect | Box]) -> "RectSet":
         """Flatten Rects (one rect each) and Boxes (six each, `Box.faces()`) into one set, shape by
         shape."""
-        from synthglass.scene.types import Box, Rect  # (synthglass.scene imports this module)
-
         rects: list[Rect] = []
         primitive: list[int] = []
         face: list[int] = []
@@ -101,8 +97,6 @@ class RectSet:
         `face`, to rounding), built for all boxes at once: fast, for the scene builders, which ask
         this of every candidate scene. The order differs: the Rects first, then the boxes' faces
         face by face (every box's +x face, then every -x face, ...)."""
-        from synthglass.scene.types import Box, Rect  # (synthglass.scene imports this module)
-
         rects = [(i, s) for i, s in enumerate(shapes) if isinstance(s, Rect)]
         boxes = [(i, s) for i, s in enumerate(shapes) if isinstance(s, Box)]
         if len(rects) + len(boxes) != len(shapes):
