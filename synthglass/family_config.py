@@ -1,47 +1,53 @@
-"""Typed, validated scene-family configurations (`synthglass/scenes/*.yaml`).
+"""Scene-family files (`synthglass/scenes/*.yaml`): parsing, mixes, overrides, writing, docs.
 
-A family file names itself (`family`) and its builder (`builder`, a registered `Family`: see
-`families()`) and fills sections whose fields are frozen dataclasses: the sections every builder
-reads (COMMON_SECTIONS: camera, panes, lighting, materials, furniture, exterior, randomize, sensor,
-declared here) and the builder's layout sections (its config class's `sections`, e.g. `room`, the
-one layout section declared here, or `corridor`); a section the builder does not read is an error.
-Every field is a `typed_config.setting`: a docstring (see `field_docs`), its allowed bounds or
-options, and a default, so a family file lists only what differs. In YAML, a random quantity is a
-`[lo, hi]` list (a scalar means fixed), a categorical choice is an `{option: weight}` map (a single
-option name means that option always), probabilities are numbers in [0, 1]. A `builder: mix`
+A family file names itself (`family`) and its builder (`builder`, a registered `Family` of
+`synthglass.scene.builders.FAMILIES`) and fills sections (`synthglass.family_schema`): the common
+sections every builder reads and the builder's layout sections (its config class's `sections`,
+e.g. `room` or `corridor`); a section the builder does not read is an error. A `builder: mix`
 family instead lists `mix: [{file, weight}]` entries, paths relative to the mix file; a resolved
-mix (`config_to_dict`) holds each member inline under `config`.
+mix (`config_to_dict`) holds each member inline under `config`. Existing files stay valid because
+every field has a default.
 
-A family is declared in its own module of `synthglass.scene`: its layout section dataclass, a
-FamilyConfig subclass with that section as a field (its `sections` and `lowest_ceilings`), the
-builder function and `FAMILY = Family(name, config class, builder)`, listed once in
-`synthglass.scene.builders.FAMILIES`. The room family's config is FamilyConfig itself. Existing
-files stay valid because every field has a default.
-
-Ablations: `with_knob_off(config, knob)` for a knob in KNOBS switches one randomisation off (in
-every member of a mix); `config_to_dict` of the result is the derived family file to render.
+This module sits above the families (it imports their registry); the schema's names are handed on
+from here, so a caller that loads families and names their types needs one import.
 
 Loading uses `yaml.safe_load`; `load_family(path, overrides)` applies `--set key=value` overrides
 after the file (`family_with_changes` a nested mapping of them). Every problem is a `UserError`
 whose one-line message names the file (or the override), the key path (e.g.
-`camera.height_handheld_m`), the value and what is allowed.
+`camera.height_handheld_m`), the value and what is allowed. `config_to_dict` of a
+`with_knob_off` result is the derived family file to render.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, ClassVar
 
-import numpy as np
 import yaml
 
 from synthglass import atomic, typed_config
 from synthglass.errors import UserError
+from synthglass.family_schema import (
+    COMMON_SECTIONS,
+    KNOBS,
+    REAL_FOV_X_DEG,
+    CameraConfig,
+    Choice,
+    Family,
+    FamilyConfig,
+    IntRange,
+    MixMember,
+    Range,
+    SensorConfig,
+    fixed_camera,
+    probability,
+    weighted_index,
+    with_knob_off,
+)
+from synthglass.scene.builders import FAMILIES
 from synthglass.typed_config import (
     ConfigError,
     apply_override,
@@ -52,477 +58,21 @@ from synthglass.typed_config import (
     number,
     parse_dataclass,
     parse_value,
-    section,
-    setting,
     show,
     to_plain,
 )
 
 __all__ = [
-    "COMMON_SECTIONS", "Choice", "Family", "FamilyConfig", "IntRange", "KNOBS", "MixMember", "Range",
     "builder_sections", "config_from_dict", "config_to_dict", "documented_yaml", "families",
-    "family_with_changes", "field_docs", "fixed_camera", "load_family", "weighted_index",
-    "with_knob_off",
+    "family_with_changes", "field_docs", "load_family", "member_name", "mix_members", "write_derived_family",
+    # Handed on from family_schema for the callers that load families and name their types.
+    "COMMON_SECTIONS", "KNOBS", "REAL_FOV_X_DEG", "CameraConfig", "Choice", "Family", "FamilyConfig", "IntRange",
+    "MixMember", "Range", "SensorConfig", "fixed_camera", "probability", "weighted_index", "with_knob_off",
 ]
-
-# ----------------------------------------------------------------------------- value types
-
-
-def weighted_index(rng: np.random.Generator, weights) -> int:
-    """An index drawn with probability proportional to `weights` (non-negative, not all zero).
-
-    The one weighted draw of `Choice.sample` and the scene builders (furniture areas, openings,
-    camera sides and aims). Draws exactly one number (`rng.random()`), as
-    `rng.choice(len(weights), p=...)` does, and gives the same index (tests/test_draws.py): the
-    generator's later draws do not depend on which of the two a caller uses.
-    """
-    cumulative = np.cumsum(np.asarray(weights, dtype=np.float64))
-    index = int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right"))
-    # u * total may round up to the total itself.
-    return min(index, len(cumulative) - 1)
-
-
-@dataclass(frozen=True)
-class Range:
-    """A real quantity drawn uniformly from [lo, hi] per scene; lo == hi means fixed."""
-
-    lo: float
-    hi: float
-
-    def sample(self, rng: np.random.Generator) -> float:
-        return self.lo if self.lo == self.hi else float(rng.uniform(self.lo, self.hi))
-
-    def to_yaml(self):
-        return self.lo if self.lo == self.hi else [self.lo, self.hi]
-
-    @classmethod
-    def from_config(cls, key: str, value, metadata) -> "Range":
-        """`[lo, hi]` or one number (fixed), within the field's bounds."""
-        return _parse_range(cls, key, value, metadata, integer=False)
-
-
-@dataclass(frozen=True)
-class IntRange:
-    """An integer drawn uniformly from {lo, ..., hi} per scene."""
-
-    lo: int
-    hi: int
-
-    def sample(self, rng: np.random.Generator) -> int:
-        return self.lo if self.lo == self.hi else int(rng.integers(self.lo, self.hi + 1))
-
-    def to_yaml(self):
-        return self.lo if self.lo == self.hi else [self.lo, self.hi]
-
-    @classmethod
-    def from_config(cls, key: str, value, metadata) -> "IntRange":
-        """`[lo, hi]` or one integer (fixed), within the field's bounds."""
-        return _parse_range(cls, key, value, metadata, integer=True)
-
-
-def _parse_range(cls, key: str, value, metadata, integer: bool):
-    lo, hi = metadata.get("bounds", (None, None))
-    if isinstance(value, (list, tuple)):
-        if len(value) != 2:
-            raise ConfigError(key, f"{key} = {show(value)}: expected [lo, hi] (two numbers) or one number")
-        first, second = (number(key, item, integer) for item in value)
-    else:
-        first = second = number(key, value, integer)
-    if first > second:
-        raise ConfigError(key, f"{key} = {show(value)}: lo is greater than hi")
-    check_bounds(key, value, (first, second), lo, hi)
-    return cls(first, second)
-
-
-@dataclass(frozen=True)
-class Choice:
-    """A categorical choice: (option, weight) pairs; weights need not sum to 1."""
-
-    weights: tuple[tuple[str, float], ...]
-
-    @staticmethod
-    def of(**weights: float) -> "Choice":
-        return Choice(tuple((name, float(weight)) for name, weight in weights.items()))
-
-    @property
-    def options(self) -> tuple[str, ...]:
-        return tuple(name for name, weight in self.weights if weight > 0)
-
-    def sample(self, rng: np.random.Generator) -> str:
-        return self.weights[weighted_index(rng, [weight for _, weight in self.weights])][0]
-
-    def to_yaml(self) -> dict:
-        return dict(self.weights)
-
-    @classmethod
-    def from_config(cls, key: str, value, metadata) -> "Choice":
-        """An `{option: weight}` map over the field's options, or one option name (always)."""
-        options = metadata["options"]
-        if isinstance(value, str):
-            value = {value: 1.0}
-        if not isinstance(value, dict) or not value:
-            raise ConfigError(
-                key, f"{key} = {show(value)}: expected an {{option: weight}} map over {list(options)}"
-            )
-        pairs = []
-        for option, weight in value.items():
-            if option not in options:
-                raise ConfigError(
-                    f"{key}.{option}", f"{key}.{option} = {show(weight)}: unknown option {option!r}, "
-                    f"allowed {list(options)}"
-                )
-            weight = number(f"{key}.{option}", weight, integer=False)
-            check_bounds(f"{key}.{option}", weight, (weight,), 0.0, None)
-            pairs.append((str(option), weight))
-        if sum(weight for _, weight in pairs) <= 0:
-            raise ConfigError(key, f"{key} = {show(value)}: at least one weight must be positive")
-        # The schema's option order, not the file's, so that re-sorted YAML samples the same way.
-        pairs.sort(key=lambda pair: list(options).index(pair[0]))
-        return cls(tuple(pairs))
-
-
-def probability(default: float, doc: str):
-    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0)
-
-
-# The real camera: 1280 px of 4.8 um behind a 6 mm lens, fx = 1250 px (CONVENTIONS.md).
-REAL_FOV_X_DEG = 2.0 * math.degrees(math.atan(1280 * 4.8e-3 / 2.0 / 6.0))
-REAL_ASPECT = 1280 / 1024
-
-# Sections every builder reads; a family's config class adds its own layout `sections`.
-COMMON_SECTIONS = ("camera", "panes", "lighting", "materials", "furniture", "exterior", "randomize",
-                   "sensor")
-
-
-# ----------------------------------------------------------------------------- sections
-
-
-@dataclass(frozen=True)
-class CameraConfig:
-    """Where the camera stands and looks; re-drawn until glass is in view (bounded attempts)."""
-
-    fov_x_deg: Range = setting(
-        Range(REAL_FOV_X_DEG, REAL_FOV_X_DEG),
-        "horizontal field of view in degrees; fixed at the real camera's (fx 1250 px at 1280 px) "
-        "because the network has no intrinsics input; a [lo, hi] range randomises focal length",
-        10.0, 150.0)
-    aspect_ratio: float = setting(
-        REAL_ASPECT, "image width / height the visibility check assumes (the real 1280 x 1024 sensor)",
-        0.2, 5.0)
-    height_mode: Choice = setting(
-        Choice.of(handheld=0.5, robot=0.5), "camera height band: handheld or robot-mounted",
-        options=("handheld", "robot"))
-    height_handheld_m: Range = setting(Range(1.2, 1.8), "camera height above the floor, handheld", 0.05, 5.0)
-    height_robot_m: Range = setting(Range(0.4, 0.8), "camera height above the floor, robot-mounted", 0.05, 5.0)
-    distance_to_glass_m: Range = setting(
-        Range(0.4, 6.0), "perpendicular distance from the camera to the plane of the aimed glass",
-        0.05, 100.0)
-    oblique_angle_deg: Range = setting(
-        Range(-55.0, 55.0), "horizontal angle between the aimed glass's normal and the line from the "
-        "camera to the aim point (0 = square on)", -85.0, 85.0)
-    yaw_jitter_deg: Range = setting(
-        Range(-15.0, 15.0), "horizontal turn of the optical axis away from the aim point", -90.0, 90.0)
-    pitch_handheld_deg: Range = setting(
-        Range(-20.0, 15.0), "elevation of the optical axis above horizontal, handheld", -89.0, 89.0)
-    pitch_robot_deg: Range = setting(
-        Range(-5.0, 25.0), "elevation of the optical axis above horizontal, robot-mounted", -89.0, 89.0)
-    roll_deg: Range = setting(Range(-3.0, 3.0), "rotation about the optical axis", -90.0, 90.0)
-    aim_extent: Range = setting(
-        Range(0.0, 0.8), "how far from the centre of the aimed glass the aim point lies, as a fraction "
-        "of its half width and half height (a multi-plane view's point on the second plane: from that "
-        "pane's point nearest to the aim point)", 0.0, 1.0)
-    along_glass_probability: float = probability(
-        0.0, "the optical axis runs along the aimed glass's plane (down a corridor, along a facade) "
-        "instead of towards the aim point")
-    min_glass_fraction: float = setting(
-        0.03, "least fraction of the image that glass (ignoring occluders) must cover", 0.0, 1.0)
-    multi_plane_probability: float = probability(
-        0.6, "the view must show several glass planes (corner, oblique and along-the-wall views): "
-        "enough distinct planes are the first hit of the visibility test's grid of rays, and the "
-        "camera steps back from a chord between the aim point and a point on a pane of another plane "
-        "so that both are in view (under ceiling glass it turns towards that pane instead); demanded "
-        "only where the scene has several planes, and of the first multi_plane_attempts draws")
-    multi_plane_min: IntRange = setting(
-        IntRange(2, 3), "distinct glass planes a view that must show several shows at least (one fewer "
-        "after each equal share of multi_plane_attempts, down to 2; never more than the scene has)",
-        2, 50)
-    second_aim_weight: Range = setting(
-        Range(0.3, 0.7), "how far the optical axis of such a view under ceiling glass turns from the "
-        "aim point towards the other plane's pane (0: not at all, 1: straight at it)", 0.0, 1.0)
-    multi_plane_attempts: int = setting(
-        40, "camera draws that demand several planes; later draws accept a view of one plane",
-        0, 100000)
-    max_attempts: int = setting(64, "camera draws before falling back to a square-on view", 1, 100000)
-
-
-@dataclass(frozen=True)
-class RoomConfig:
-    """The room shell: an axis-aligned box, x in [0, width], z in [0, depth], y in [0, height]."""
-
-    width_m: Range = setting(Range(4.0, 10.0), "room extent along x", 2.0, 200.0)
-    depth_m: Range = setting(Range(4.0, 12.0), "room extent along z", 2.0, 200.0)
-    height_m: Range = setting(Range(2.5, 3.6), "floor to ceiling", 2.0, 50.0)
-
-    def sample(self, rng) -> tuple[float, float, float]:
-        """(width, depth, height) of one room, drawn in that order from `rng`."""
-        return self.width_m.sample(rng), self.depth_m.sample(rng), self.height_m.sample(rng)
-
-
-@dataclass(frozen=True)
-class PanesConfig:
-    """Glass: how many panes and in which elements (window bands, doors, partitions)."""
-
-    count: IntRange = setting(IntRange(1, 10), "glass panes in the scene", 1, 100)
-    elements: Choice = setting(
-        Choice.of(window_band=0.45, door=0.2, partition=0.35),
-        "kinds of glass element, drawn until the pane count is used up: window_band (a row of "
-        "windows separated by mullions in an outer wall), door (glass door leaves in an outer wall), "
-        "partition (a floor-to-ceiling glass wall across the room; at most one)",
-        options=("window_band", "door", "partition"))
-    window_panes: IntRange = setting(IntRange(1, 5), "panes side by side in one window band", 1, 50)
-    window_pane_width_m: Range = setting(Range(0.6, 1.6), "width of one window pane", 0.1, 20.0)
-    window_full_height_probability: float = probability(
-        0.25, "a window band runs from floor to ceiling")
-    window_sill_m: Range = setting(Range(0.3, 1.0), "height of a window opening above the floor", 0.0, 20.0)
-    window_height_m: Range = setting(
-        Range(1.0, 2.2), "height of a window opening (clipped to fit below the ceiling)", 0.2, 50.0)
-    window_transom_probability: float = probability(
-        0.2, "a tall window band is split by a transom into an upper and a lower row (coplanar)")
-    door_leaves: IntRange = setting(IntRange(1, 2), "leaves of a glass door", 1, 2)
-    door_width_m: Range = setting(Range(0.8, 1.1), "width of one door leaf", 0.3, 5.0)
-    door_height_m: Range = setting(
-        Range(2.0, 2.4), "height of a door leaf (clipped below the ceiling)", 1.0, 10.0)
-    partition_panes: IntRange = setting(IntRange(2, 6), "panes side by side in a partition", 1, 50)
-    partition_pane_width_m: Range = setting(Range(0.8, 1.6), "width of one partition pane", 0.2, 20.0)
-    partition_frameless_probability: float = probability(
-        0.3, "partition panes are butt-jointed without mullions")
-    partition_base_probability: float = probability(
-        0.25, "a partition stands on a solid base instead of reaching the floor")
-    partition_base_height_m: Range = setting(Range(0.8, 1.1), "height of a partition's solid base", 0.1, 5.0)
-    partition_door_probability: float = probability(
-        0.3, "one partition pane is a door leaf (only without a base)")
-    frame_width_m: Range = setting(Range(0.04, 0.1), "face width of frames around glass", 0.005, 1.0)
-    mullion_width_m: Range = setting(Range(0.04, 0.1), "face width of mullions between panes", 0.005, 1.0)
-    frame_depth_m: Range = setting(Range(0.06, 0.15), "depth of frames and mullions across the glass", 0.01, 1.0)
-    thickness_m: Range = setting(Range(0.0, 0.0), "glass thickness; 0 = thin sheet", 0.0, 0.1)
-    ior: Range = setting(Range(1.45, 1.55), "index of refraction of the glass", 1.0, 3.0)
-    tint_strength: Range = setting(
-        Range(0.0, 0.08), "how far the transmittance departs from white towards green/blue", 0.0, 1.0)
-    roughness: Range = setting(Range(0.0, 0.0), "glass surface roughness; 0 = clear", 0.0, 1.0)
-    slab_probability: float = probability(
-        1.0, "an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, "
-        "else a thin sheet")
-    tint_color: Choice = setting(
-        Choice.of(float_glass=1.0), "hue of the tint: float_glass (green to blue-grey), grey or bronze",
-        options=("float_glass", "grey", "bronze"))
-    coated_probability: float = probability(
-        0.0, "an element's glass has a reflective (solar-control) coating")
-    coated_reflectance: Range = setting(
-        Range(0.1, 0.3), "reflectance at normal incidence of each face of coated glass (plain glass: "
-        "0.04), rendered as the index of refraction with that Fresnel reflectance", 0.01, 0.8)
-    frame_profile: Choice = setting(
-        Choice.of(box=1.0), "cross-section of frames and mullions: box (a rectangular bar), beaded "
-        "(a bar plus glazing beads lapping over the glass edge on both faces), patch (frameless "
-        "glass held by small plates at its corners; used where an element allows it)",
-        options=("box", "beaded", "patch"))
-    bead_width_m: Range = setting(Range(0.01, 0.025), "how far a glazing bead laps over the glass", 0.002, 0.2)
-    frosted_band_probability: float = probability(
-        0.0, "a vertical pane carries a frosted band across its width (a separate coplanar pane of "
-        "rough glass: same plane, own pane id)")
-    frosted_band_center_m: Range = setting(
-        Range(0.9, 1.6), "height of a frosted band's centre above the floor", 0.0, 20.0)
-    frosted_band_height_m: Range = setting(Range(0.08, 0.5), "height of a frosted band", 0.01, 5.0)
-    frosted_roughness: Range = setting(Range(0.15, 0.5), "roughness of frosted glass", 0.01, 1.0)
-    dirt_probability: float = probability(
-        0.0, "a pane is dirty or smudged: a slight uniform roughness (rough glass passes no direct "
-        "sunlight in the renderer: keep it rare on sunlit windows)")
-    dirt_roughness: Range = setting(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
-    sticker_probability: float = probability(
-        0.0, "a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass)")
-    sticker_count: IntRange = setting(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
-    sticker_size_m: Range = setting(Range(0.05, 0.35), "side of a sticker", 0.01, 2.0)
-
-
-@dataclass(frozen=True)
-class LightingConfig:
-    """Day (sky and sun through windows) or night (ceiling area lights), and the exposure."""
-
-    mode: Choice = setting(Choice.of(day=0.6, night=0.4), "lighting condition: day (sun and sky), "
-                        "overcast (a bright grey sky, no sun) or night (interior and street lights)",
-                        options=("day", "overcast", "night"))
-    sky_radiance: Range = setting(Range(0.5, 2.0), "day sky radiance at the horizon", 0.0, 1000.0)
-    night_sky_radiance: Range = setting(Range(0.0, 0.03), "night sky radiance", 0.0, 1000.0)
-    overcast_sky_radiance: Range = setting(
-        Range(0.8, 3.0), "overcast sky radiance at the horizon (the zenith is brighter)", 0.0, 1000.0)
-    sun_irradiance: Range = setting(Range(3.0, 10.0), "sun irradiance (day)", 0.0, 10000.0)
-    sun_elevation_deg: Range = setting(Range(10.0, 65.0), "sun elevation above the horizon", 0.0, 90.0)
-    sun_through_window_probability: float = probability(
-        0.7, "the sun's azimuth is chosen so that it shines in through an outer glass element")
-    ceiling_light_radiance: Range = setting(Range(5.0, 20.0), "radiance of a ceiling panel", 0.0, 10000.0)
-    ceiling_light_size_m: Range = setting(Range(0.3, 0.8), "side of a square ceiling panel", 0.05, 5.0)
-    ceiling_light_spacing_m: Range = setting(Range(1.8, 3.2), "distance between ceiling panels", 0.3, 50.0)
-    color_temperature_k: Range = setting(Range(2700.0, 6500.0), "colour temperature of the ceiling lights",
-                                      1500.0, 12000.0)
-    lights_on_by_day_probability: float = probability(
-        0.4, "the ceiling lights are on in daylight too (always when no glass looks outside)")
-    exposure_key: float = setting(
-        0.18, "linear value the log-average image radiance is exposed to (scene.exposure_ev)", 0.01, 1.0)
-    exposure_jitter_ev: Range = setting(Range(-0.5, 0.5), "random stops added to the exposure", -10.0, 10.0)
-
-
-@dataclass(frozen=True)
-class MaterialsConfig:
-    """Surface looks; `textures: false` gives plain colours everywhere."""
-
-    textures: bool = setting(True, "procedural numpy textures (false: plain colours)")
-    texture_px: int = setting(128, "side of each procedural texture in pixels", 8, 2048)
-    floor: Choice = setting(Choice.of(wood=0.35, tiles=0.25, carpet=0.2, concrete=0.2), "floor finish",
-                         options=("wood", "tiles", "carpet", "concrete"))
-    walls: Choice = setting(Choice.of(plaster=0.5, paint=0.3, brick=0.2), "wall finish",
-                         options=("plaster", "paint", "brick"))
-    frames: Choice = setting(Choice.of(aluminium=0.4, white=0.3, black=0.2, wood=0.1),
-                          "frame finish: colour = a random painted colour",
-                          options=("aluminium", "white", "black", "wood", "bronze", "grey", "colour"))
-    wall_albedo: Range = setting(Range(0.45, 0.85), "brightness of walls and ceiling", 0.0, 1.0)
-
-
-@dataclass(frozen=True)
-class FurnitureConfig:
-    """Boxes that stand in the room and can occlude glass."""
-
-    enabled: bool = setting(True, "place furniture")
-    count: IntRange = setting(IntRange(2, 10), "furniture items tried (fewer when the room is full)", 0, 200)
-    kinds: Choice = setting(
-        Choice.of(table=0.25, chair=0.1, shelf=0.15, cabinet=0.2, person=0.15, plant=0.15),
-        "kinds of furniture and distractors: bench, bin and car are street objects; crate is a "
-        "people-sized box", options=("table", "chair", "shelf", "cabinet", "person", "plant", "bench",
-                                     "bin", "car", "crate"))
-    near_glass_probability: float = probability(0.35, "an item is placed just in front of glass")
-
-
-@dataclass(frozen=True)
-class ExteriorConfig:
-    """What windows look out on: ground, buildings, sky."""
-
-    enabled: bool = setting(True, "ground and buildings outside (false: only the sky)")
-    ground_below_floor_m: Range = setting(Range(0.05, 12.0), "height of the room's floor above the ground "
-                                       "outside (upper storeys)", 0.01, 500.0)
-    ground: Choice = setting(Choice.of(grass=0.4, asphalt=0.4, paving=0.2), "ground outside",
-                          options=("grass", "asphalt", "paving"))
-    buildings: IntRange = setting(IntRange(3, 12), "buildings around the room", 0, 200)
-    building_distance_m: Range = setting(Range(10.0, 60.0), "distance of a building from the room", 1.0, 5000.0)
-    building_height_m: Range = setting(Range(6.0, 40.0), "building height", 1.0, 1000.0)
-    trees: IntRange = setting(IntRange(0, 0), "trees (a trunk and a crown of boxes) outside", 0, 200)
-    tree_distance_m: Range = setting(Range(4.0, 30.0), "distance of a tree from the building", 1.0, 5000.0)
-    tree_height_m: Range = setting(Range(4.0, 12.0), "tree height", 1.0, 100.0)
-
-
-@dataclass(frozen=True)
-class RandomizeConfig:
-    """Ablation knobs: each `false` replaces one kind of randomisation by a fixed, neutral choice,
-    drawn from its own random stream, so that the rest of every scene stays the same."""
-
-    materials: bool = setting(
-        True, "random materials and procedural textures (false: plain grey diffuse surfaces by role, "
-        "materials.NEUTRAL_GREYS)")
-    lighting: bool = setting(
-        True, "random lighting and exposure (false: day, a clear sky of radiance 1, the sun at 45 deg "
-        "elevation from a fixed azimuth, lamps of 4000 K on, exposure metered without jitter)")
-    exterior: bool = setting(
-        True, "scenery outside (false: no ground, buildings, trees or street furniture beyond the "
-        "site itself, and a constant sky)")
-    distractors: bool = setting(True, "furniture, plants, people and street objects (false: none)")
-    camera: bool = setting(
-        True, "random camera poses (false: config.fixed_camera: every range at its midpoint, aimed "
-        "square on at a pane's centre from the most probable height band)")
-
-
-@dataclass(frozen=True)
-class SensorConfig:
-    """Camera effects on the RGB only (synthglass.render.sensor), in a camera's order: vignetting and blur
-    (lens), shot and read noise (sensor, fractions of full scale: linear 1.0 = white), white
-    balance; then 8-bit sRGB and JPEG. Each effect has a switch; all off = the clean render."""
-
-    enabled: bool = setting(True, "apply sensor effects at all (false: the clean render, byte for byte)")
-    vignetting: bool = setting(True, "darken towards the image corners (cos^4 falloff of the lens)")
-    vignetting_strength: Range = setting(
-        Range(0.05, 0.3), "fraction of light lost in the farthest image corner", 0.0, 1.0)
-    blur: bool = setting(True, "Gaussian lens blur (defocus, lens softness)")
-    blur_probability: float = probability(0.3, "a sample is blurred")
-    blur_sigma_px: Range = setting(
-        Range(0.3, 1.0), "blur standard deviation in pixels of the rendered image", 0.0, 20.0)
-    noise: bool = setting(True, "shot and read noise on the linear image")
-    shot_noise: Range = setting(
-        Range(0.002, 0.01), "shot noise standard deviation at full scale (grows with the square root "
-        "of the signal)", 0.0, 0.5)
-    read_noise: Range = setting(
-        Range(0.0005, 0.003), "read noise standard deviation (the same at every signal level)", 0.0, 0.5)
-    white_balance: bool = setting(True, "white-balance error: per-channel gains on the linear image")
-    gain_red: Range = setting(Range(0.92, 1.08), "gain of the red channel", 0.1, 10.0)
-    gain_green: Range = setting(Range(1.0, 1.0), "gain of the green channel", 0.1, 10.0)
-    gain_blue: Range = setting(Range(0.92, 1.08), "gain of the blue channel", 0.1, 10.0)
-    jpeg: bool = setting(True, "JPEG compression artefacts (encode and decode with Pillow)")
-    jpeg_probability: float = probability(0.3, "a sample is JPEG-compressed")
-    jpeg_quality: IntRange = setting(IntRange(75, 95), "JPEG quality", 1, 100)
-
-
-@dataclass(frozen=True)
-class MixMember:
-    """One family of a mix, drawn with probability weight / sum of weights."""
-
-    file: str
-    weight: float
-    config: "FamilyConfig"
-
-
-@dataclass(frozen=True)
-class FamilyConfig:
-    """A scene family: a builder and the distributions it samples from.
-
-    Every builder reads the header and the common sections; this class is the room family's own
-    config (`room` is its layout section). Another family's config is a subclass that adds its
-    layout sections as fields and says which layout sections it reads (`sections`) and where
-    its ceilings are (`lowest_ceilings`). A mix is this class with `builder: mix` and `mix`
-    entries (its sections unused)."""
-
-    # The layout sections the builder reads besides COMMON_SECTIONS.
-    sections: ClassVar[tuple[str, ...]] = ("room",)
-
-    family: str = setting("default", "name of the family (recorded in every sample's meta.json)")
-    builder: str = setting("room", "builder function that turns this config into scenes")
-    description: str = setting("", "free text")
-    camera: CameraConfig = section(CameraConfig, "camera placement and intrinsics")
-    room: RoomConfig = section(RoomConfig, "room shell")
-    panes: PanesConfig = section(PanesConfig, "glass panes, frames and mullions")
-    lighting: LightingConfig = section(LightingConfig, "lights and exposure")
-    materials: MaterialsConfig = section(MaterialsConfig, "surface materials and textures")
-    furniture: FurnitureConfig = section(FurnitureConfig, "occluding furniture")
-    exterior: ExteriorConfig = section(ExteriorConfig, "scenery behind outer glass")
-    sensor: SensorConfig = section(SensorConfig, "camera effects on the RGB (labels untouched)")
-    randomize: RandomizeConfig = section(RandomizeConfig, "ablation knobs: switch one randomisation off")
-    mix: tuple[MixMember, ...] = ()
-
-    def lowest_ceilings(self) -> list[tuple[str, Range, float]]:
-        """(key, range, allowance) of each floor-to-ceiling height of the builder: the camera must
-        fit below range.lo - allowance."""
-        return [("room.height_m", self.room.height_m, 0.0)]
-
-
-@dataclass(frozen=True)
-class Family:
-    """A builder a family file may name (`builder: <name>`): the FamilyConfig subclass its files
-    parse into and the function that samples one Scene of such a config from a generator."""
-
-    name: str
-    config: type[FamilyConfig]
-    build: Callable  # (config, np.random.Generator) -> synthglass.scene.types.Scene
 
 
 def families() -> dict[str, Family]:
     """The registered families by builder name, in the order error messages list them."""
-    # Imported here: the family modules import this one for their config sections.
-    from synthglass.scene.builders import FAMILIES
-
     return FAMILIES
 
 
@@ -782,44 +332,3 @@ def builder_sections(builder: str) -> tuple[str, ...]:
     family = families().get(builder)
     return COMMON_SECTIONS + (family.config.sections if family else ())
 
-
-# Randomisation knobs for ablations: the `randomize` switches, then the sensor effects.
-KNOBS = tuple(f.name for f in dataclasses.fields(RandomizeConfig)) + ("sensor",)
-
-
-def with_knob_off(config: FamilyConfig, knob: str) -> FamilyConfig:
-    """`config` with one randomisation knob (a name in KNOBS) switched off; a mix gets it in every
-    member. The result is an ordinary config: `config_to_dict` writes it as a derived family file
-    (a mix inline, members under `config`), and `config_from_dict` reads that back equal.
-
-    `sensor` sets `sensor.enabled: false`; every other knob sets `randomize.<knob>: false`.
-    Raises UserError for an unknown knob.
-    """
-    if knob not in KNOBS:
-        raise UserError(f"unknown randomisation knob {knob!r}: allowed {list(KNOBS)}")
-    if config.builder == "mix":
-        members = tuple(dataclasses.replace(m, config=with_knob_off(m.config, knob)) for m in config.mix)
-        return dataclasses.replace(config, mix=members)
-    if knob == "sensor":
-        return dataclasses.replace(config, sensor=dataclasses.replace(config.sensor, enabled=False))
-    return dataclasses.replace(config, randomize=dataclasses.replace(config.randomize, **{knob: False}))
-
-
-def _middle(value: Range) -> Range:
-    middle = 0.5 * (value.lo + value.hi)
-    return Range(middle, middle)
-
-
-def fixed_camera(camera: CameraConfig) -> CameraConfig:
-    """The camera of `randomize.camera: false`: every pose and intrinsics range at its midpoint, the
-    aim at the pane's centre (aim_extent 0) with no turn towards a second plane, the height band of
-    the largest weight (the first on a tie). What still varies is which pane and side the camera
-    faces."""
-    best = max(weight for _, weight in camera.height_mode.weights)
-    mode = next(name for name, weight in camera.height_mode.weights if weight == best)
-    ranges = {f.name: _middle(getattr(camera, f.name)) for f in dataclasses.fields(camera)
-              if isinstance(getattr(camera, f.name), Range)}
-    ranges["aim_extent"] = Range(0.0, 0.0)
-    # Square on at the aimed pane: no turning towards a second plane.
-    return dataclasses.replace(camera, height_mode=Choice(((mode, 1.0),)), multi_plane_probability=0.0,
-                               **ranges)

@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 
 from synthglass import atomic, geometry, viz
-from synthglass.family_config import REAL_FOV_X_DEG
+from synthglass.family_schema import REAL_FOV_X_DEG
 from synthglass.data.schema import IMAGENET_MEAN, IMAGENET_STD
 from synthglass.engine import evaluate
 from synthglass.engine.instances import METHOD, GlassInstances, InstanceSettings, extract_instances, per_pixel_depth

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from synthglass.family_config import Family, FamilyConfig, IntRange, Range, probability
+from synthglass.family_schema import Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import GlassElement, Wall, WallSlots, room_walls, split_wall, window_band

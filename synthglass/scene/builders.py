@@ -1,4 +1,4 @@
-"""Scene builders: the registry of families (builder name -> `family_config.Family`) and
+"""Scene builders: the registry of families (builder name -> `family_schema.Family`) and
 `build_scene`, the one entry point from a family config and a generator to a Scene.
 
 A family is declared in its own module (its layout section, its FamilyConfig subclass, its
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.family_config import Family, FamilyConfig
+from synthglass.family_schema import Family, FamilyConfig
 from synthglass.scene import (
     atrium, corridor, curtain_wall, glass_boxes, layered, room_family, shopfront, skylight, stair,
 )
@@ -29,7 +29,7 @@ def build_scene_and_config(config: FamilyConfig, rng: np.random.Generator) -> tu
     """One Scene of `config`'s family and the family config whose builder built it: for a mix, the
     member drawn by weight (its file recorded in `scene.info["mix_member"]`), else `config`."""
     if config.builder == "mix":
-        # Not family_config.weighted_index: its total is the cumulative sum's last value, which can differ
+        # Not family_schema.weighted_index: its total is the cumulative sum's last value, which can differ
         # from weights.sum() in the last bit and then pick the next member for some draws.
         weights = np.array([member.weight for member in config.mix])
         index = int(np.searchsorted(np.cumsum(weights), rng.random() * weights.sum(), side="right"))

@@ -16,7 +16,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from synthglass.family_config import Family, FamilyConfig, IntRange, Range, probability
+from synthglass.family_schema import Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import (
     GlassElement, Wall, WallSlots, door_leaves, glazed_wall, split_wall, window_band,

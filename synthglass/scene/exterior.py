@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.family_config import ExteriorConfig
+from synthglass.family_schema import ExteriorConfig
 from synthglass.scene.furniture import boxes_overlap
 from synthglass.scene.materials import Palette
 from synthglass.scene.sampling import CLEARANCE, yaw_rotation

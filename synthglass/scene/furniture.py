@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.family_config import FurnitureConfig, weighted_index
+from synthglass.family_schema import FurnitureConfig, weighted_index
 from synthglass.scene.materials import Palette
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli, yaw_rotation

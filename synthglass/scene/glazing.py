@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from synthglass.family_config import PanesConfig
+from synthglass.family_schema import PanesConfig
 from synthglass.scene.sampling import CLEARANCE, UP, bernoulli
 from synthglass.scene.types import Box, GlassMaterial, Material, Pane, Surface
 

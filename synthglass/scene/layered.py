@@ -12,7 +12,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from synthglass.family_config import Choice, Family, FamilyConfig, IntRange, Range
+from synthglass.family_schema import Choice, Family, FamilyConfig, IntRange, Range
 from synthglass.scene.furniture import boxes_overlap
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.materials import Palette

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.family_config import LightingConfig
+from synthglass.family_schema import LightingConfig
 from synthglass.scene import textures
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import UP, bernoulli

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.family_config import MaterialsConfig
+from synthglass.family_schema import MaterialsConfig
 from synthglass.scene import textures
 from synthglass.scene.types import Material
 

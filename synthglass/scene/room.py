@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from synthglass.family_config import PanesConfig, weighted_index
+from synthglass.family_schema import PanesConfig, weighted_index
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.sampling import CLEARANCE, UP, bernoulli
 from synthglass.scene.types import Box, Material, Pane, Rect, Surface

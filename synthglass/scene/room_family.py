@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synthglass.family_config import Family, FamilyConfig
+from synthglass.family_schema import Family, FamilyConfig
 from synthglass.scene.room import build_elements, room_walls
 from synthglass.scene.site import finish_scene, room_shell, room_site, start_scene
 from synthglass.scene.types import Scene

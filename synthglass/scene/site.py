@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from synthglass.family_config import FamilyConfig, fixed_camera
+from synthglass.family_schema import FamilyConfig, fixed_camera
 from synthglass.scene.exposure import metered_exposure_ev
 from synthglass.scene.exterior import build_exterior
 from synthglass.scene.furniture import place_furniture

@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from synthglass.family_config import Choice, Family, FamilyConfig, IntRange, PanesConfig, Range
+from synthglass.family_schema import Choice, Family, FamilyConfig, IntRange, PanesConfig, Range
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.room import (

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from synthglass.family_config import Choice, Family, FamilyConfig, Range, probability
+from synthglass.family_schema import Choice, Family, FamilyConfig, Range, probability
 from synthglass.scene.atrium import balustrade
 from synthglass.scene.glazing import Glazing
 from synthglass.scene.lighting import LampArea

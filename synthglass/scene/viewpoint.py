@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from synthglass import geometry
-from synthglass.family_config import CameraConfig, Range, weighted_index
+from synthglass.family_schema import CameraConfig, Range, weighted_index
 from synthglass.scene.furniture import FurnitureItem
 from synthglass.scene.raycast import RectSet, intersect_rays
 from synthglass.scene.room import GlassElement
