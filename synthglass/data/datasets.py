@@ -22,6 +22,7 @@ import numpy as np
 from torch.utils.data import Dataset
 
 from synthglass.data.cache import FrameCache
+from synthglass.data.sample_cache import SampleCache, split_resize
 from synthglass.data.schema import sample_from_gs3d, sample_from_native
 from synthglass.data.splits import gs3d_split
 from synthglass.errors import DataError
@@ -39,6 +40,33 @@ class _SampleDataset(Dataset):
         self.epoch = 0
         self.skip_bad = skip_bad
         self.bad: dict[int, str] = {}
+        self.sample_cache: SampleCache | None = None
+
+    def use_sample_cache(self, folder: Path | str) -> None:
+        """Keep each sample read and resized in `folder` (data.sample_cache): the transform's
+        leading Resize is done once, by the cache; its other steps still run on every read. No
+        effect on a transform without a leading Resize."""
+        resize, rest = split_resize(self.transform)
+        if resize is not None:
+            self.sample_cache = SampleCache(folder, resize, checked=getattr(self, "validate", True))
+            self.transform = rest
+
+    def sample_name(self, position: int) -> str:
+        raise NotImplementedError
+
+    def source_files(self, position: int) -> list[Path]:
+        """The files item `position` is read from (what a cached copy must match)."""
+        raise NotImplementedError
+
+    def _read(self, position: int) -> dict:
+        if self.sample_cache is None:
+            return self.load(position)
+        try:
+            files = self.source_files(position)
+        except OSError:
+            return self.load(position)  # a missing sample: the reader names it
+        sample = self.sample_cache.get(self.sample_name(position), files, lambda: self.load(position))
+        return {**sample, "source": self.source, "name": self.sample_name(position), "skipped": 0}
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = int(epoch)
@@ -58,7 +86,7 @@ class _SampleDataset(Dataset):
             if current in self.bad:
                 continue
             try:
-                sample = self.load(current)
+                sample = self._read(current)
             except DataError as error:
                 if not self.skip_bad:
                     raise
@@ -87,6 +115,13 @@ class NativeDataset(_SampleDataset):
 
     def __len__(self) -> int:
         return len(self.indices)
+
+    def sample_name(self, position: int) -> str:
+        return f"native/{native.sample_folder(self.run_dir, self.indices[position]).name}"
+
+    def source_files(self, position: int) -> list[Path]:
+        folder = native.sample_folder(self.run_dir, self.indices[position])
+        return sorted(path for path in folder.iterdir() if path.is_file())
 
     def load(self, position: int) -> dict:
         sample = native.read_sample(native.sample_folder(self.run_dir, self.indices[position]), check=self.validate)
@@ -119,6 +154,12 @@ class GS3DDataset(_SampleDataset):
 
     def __len__(self) -> int:
         return len(self.names)
+
+    def sample_name(self, position: int) -> str:
+        return self.names[position]
+
+    def source_files(self, position: int) -> list[Path]:
+        return list(gs3d.frame_files(self.root / self.names[position]).values())
 
     def load(self, position: int) -> dict:
         name = self.names[position]

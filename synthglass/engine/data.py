@@ -101,13 +101,18 @@ def source_split(source: SourceSection, data: DataSection) -> SourceSplit:
     return SourceSplit(source, train, val, test)
 
 
-def _dataset(source: SourceSection, members: list, transform, seed: int, data: DataSection) -> Dataset:
+def _dataset(source: SourceSection, members: list, transform, seed: int, data: DataSection,
+             sample_cache: Path | None = None) -> Dataset:
     if source.kind == "native":
-        return NativeDataset(source.root, indices=members, transform=transform, seed=seed,
-                             skip_bad=data.skip_bad, source=source.label, validate=source.validate)
-    cache = None if data.cache_dir is None else Path(data.cache_dir) / source.label
-    return GS3DDataset(source.root, names=members, transform=transform, seed=seed, skip_bad=data.skip_bad,
-                       source=source.label, cache_dir=cache, validate=source.validate)
+        dataset = NativeDataset(source.root, indices=members, transform=transform, seed=seed,
+                                skip_bad=data.skip_bad, source=source.label, validate=source.validate)
+    else:
+        cache = None if data.cache_dir is None else Path(data.cache_dir) / source.label
+        dataset = GS3DDataset(source.root, names=members, transform=transform, seed=seed, skip_bad=data.skip_bad,
+                              source=source.label, cache_dir=cache, validate=source.validate)
+    if sample_cache is not None and data.sample_cache:
+        dataset.use_sample_cache(Path(sample_cache) / source.label)
+    return dataset
 
 
 def training_transform(data: DataSection, source: SourceSection) -> Compose:
@@ -146,8 +151,12 @@ def save_split_records(path: Path, splits: list[SourceSplit]) -> None:
     jsonio.write_json(path, {"format": "synthglass-run-splits/1", "sources": [s.record() for s in splits]})
 
 
-def training_mixture(data: DataSection, splits: list[SourceSplit], seed: int, origin: str = "config") -> MixtureDataset:
-    sources = {s.source.label: _dataset(s.source, s.train, training_transform(data, s.source), seed, data)
+def training_mixture(data: DataSection, splits: list[SourceSplit], seed: int, origin: str = "config",
+                     sample_cache: Path | None = None) -> MixtureDataset:
+    """The training mixture; `sample_cache`: the folder of the run's resized samples (used when
+    `data.sample_cache` is on)."""
+    sources = {s.source.label: _dataset(s.source, s.train, training_transform(data, s.source), seed, data,
+                                        sample_cache)
                for s in splits if s.train}
     weights = {s.source.label: s.source.weight for s in splits if s.train}
     if data.mix_per_batch:
@@ -165,10 +174,12 @@ def training_mixture(data: DataSection, splits: list[SourceSplit], seed: int, or
                           batch_size=data.batch_size if data.mix_per_batch else None)
 
 
-def validation_datasets(data: DataSection, splits: list[SourceSplit]) -> dict[str, Dataset]:
+def validation_datasets(data: DataSection, splits: list[SourceSplit],
+                        sample_cache: Path | None = None) -> dict[str, Dataset]:
     """Source label -> its validation dataset (sources without validation samples are left out)."""
     return {s.source.label: _dataset(s.source, s.val, evaluation_transform(data.width, data.height,
-                                                                           s.source.recompute_depth), 0, data)
+                                                                           s.source.recompute_depth), 0, data,
+                                     sample_cache)
             for s in splits if s.val}
 
 

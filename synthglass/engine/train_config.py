@@ -163,6 +163,12 @@ class DataSection:
         None,
         "Folder for parsed GS3D frames (one subfolder per source): the text tables of a real 1280"
         " x 1024 frame dominate its loading time; later epochs read the cache. None: no cache.", run_only=True)
+    sample_cache: bool = setting(
+        True,
+        "Keep every training and validation sample read and resized in the run folder "
+        "(sample_cache/, .npy, 37 bytes per pixel at the training size) after its first read, so "
+        "later epochs only augment (synthglass.data.sample_cache). Same samples either way.",
+        run_only=True, added_later=True)
     skip_bad: bool = setting(
         False,
         "Replace a sample whose files are unreadable by another one (counted and logged) instead "
