@@ -3,7 +3,8 @@
 A run folder holds `config.yaml` (the resolved config), `model.yaml` (every architecture field),
 `splits.json` (the members of every split used), `last.pt` (after every epoch, every
 `train.checkpoint_every` steps, and when the run stops), `best.pt` (the best validation
-`train.select_metric`, weights only), `train.csv` and `val.csv`, and `tensorboard/`.
+`train.select_metric`, weights only), `train.csv` and `val.csv`, `tensorboard/`, and
+`sample_cache/` (every sample read and resized once, `data.sample_cache`; safe to delete).
 
 Resume restores the model, optimiser, scheduler, loss scaler, the torch RNG state of every
 process, the step, the epoch and the position inside it; the data order and augmentation are
@@ -33,6 +34,8 @@ from synthglass.engine.train_config import TrainConfig, config_from_dict, config
 from synthglass.errors import UserError
 from synthglass.model import network
 
+# The run's resized samples (data.sample_cache), inside the run folder.
+SAMPLE_CACHE = "sample_cache"
 # Loss terms written to train.csv (every term, per stage, goes to TensorBoard).
 CSV_TERMS = ("total", "seg", "seg_bce", "seg_iou", "centerness", "plane", "plane_param", "plane_dist", "plane_depth")
 
@@ -70,8 +73,9 @@ class Trainer:
         # Everything that can fail on bad input is checked before the run folder is touched.
         payload = self._check_folder(init, resume)
         self.splits = engine_data.build_splits(config.data, origin)
-        self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed, origin)
-        self.val_sets = engine_data.validation_datasets(config.data, self.splits)
+        samples = self.out / SAMPLE_CACHE
+        self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed, origin, samples)
+        self.val_sets = engine_data.validation_datasets(config.data, self.splits, samples)
         self._check_validation_keys()
         torch.manual_seed(config.train.seed)  # the same initial weights on every process
         model = network.MonoGlass3D(self.model_config)
@@ -157,7 +161,9 @@ class Trainer:
             {"params": list(model.backbone.parameters()), "lr": optim.backbone_lr, "name": "backbone"},
             {"params": list(model.decoder_parameters()), "lr": optim.lr, "name": "rest"},
         ]
-        return torch.optim.AdamW(groups, lr=optim.lr, betas=optim.betas, weight_decay=optim.weight_decay)
+        # One fused kernel per group instead of a few small ops per parameter (the same update).
+        return torch.optim.AdamW(groups, lr=optim.lr, betas=optim.betas, weight_decay=optim.weight_decay,
+                                 fused=self.context.device.type in ("cpu", "cuda"))
 
     def _load_init(self, path: Path) -> None:
         payload = checkpoints.load(path)
