@@ -330,3 +330,88 @@ def test_loss_config_rejects_unknown_choices():
         LossConfig(plane_geometry="normal")
     with pytest.raises(ValueError, match="distance_kind"):
         LossConfig(distance_kind="huber")
+
+
+# ----------------------------------------------------------------------------- the batched total
+
+
+def _per_output_loss(output, batch, config):
+    """The total as it was computed before the batched path: each output on its own, resized with
+    F.interpolate to the labels' size, through the per-output definitions of the terms."""
+    valid = batch["valid"].bool()
+    size = tuple(valid.shape[-2:])
+    glass = batch["glass_mask"].float()
+    terms, weighted = {}, {}
+
+    def at_label_size(x):
+        x = x.float()
+        return x if tuple(x.shape[-2:]) == size else F.interpolate(x, size=size, mode="bilinear",
+                                                                    align_corners=False)
+
+    def every(x, k):
+        return x if k == 1 else x[..., ::k, ::k]
+
+    def add(name, output_name, value, weight):
+        terms[f"{name}@{output_name}"] = value
+        weighted[name] = weighted.get(name, 0.0) + weight * value
+
+    seg_outputs = list(output["stage_seg_logits"]) + [output["seg_logits"]]
+    names = [f"stage{k + 1}" for k in range(len(seg_outputs) - 1)] + ["final"]
+    strides = [config.stage_label_stride] * (len(seg_outputs) - 1) + [1]
+    seg_weights = config.seg_stage_weights[len(config.seg_stage_weights) - len(seg_outputs):]
+    for name, logits, weight, k in zip(names, seg_outputs, seg_weights, strides):
+        logits = every(at_label_size(logits)[:, 0], k)
+        seen, target = every(valid, k), every(glass, k)
+        add("seg_bce", name, masked_bce_with_logits(logits, target, seen), weight)
+        add("seg_iou", name, soft_iou_loss(torch.sigmoid(logits), target, seen, config.iou_smooth), weight)
+    centerness = list(output.get("stage_centerness_logits", []))
+    weights = config.centerness_stage_weights[len(config.centerness_stage_weights) - len(centerness):]
+    for name, logits, weight, k in zip(names, centerness, weights, strides):
+        logits = every(at_label_size(logits)[:, 0], k)
+        add("centerness", name, masked_bce_with_logits(logits, every(batch["centerness"], k), every(valid, k)),
+            weight)
+    if "plane" in output:
+        planes = list(output["stage_plane"]) + [output["plane"]]
+        weights = config.plane_stage_weights[len(config.plane_stage_weights) - len(planes):]
+        for name, plane, weight, k in zip(names, planes, weights, strides):
+            for term, value in plane_loss_terms(at_label_size(plane), batch, config, k).items():
+                add(f"plane_{term}", name, value, weight)
+    losses = dict(weighted)
+    losses["seg"] = config.seg_bce_weight * weighted["seg_bce"] + config.seg_iou_weight * weighted["seg_iou"]
+    total = losses["seg"] + weighted.get("centerness", 0.0)
+    if "plane_param" in weighted:
+        geometry = weighted.get("plane_dist", weighted.get("plane_depth"))
+        losses["plane"] = config.plane_param_weight * weighted["plane_param"] + config.plane_geometry_weight * geometry
+        total = total + losses["plane"]
+    losses["total"] = total
+    losses.update(terms)
+    return losses
+
+
+@pytest.mark.parametrize("config", CONFIGS + [LossConfig(stage_label_stride=2, plane_param_weight=0.3,
+                                                         plane_geometry_weight=0.3),
+                                              LossConfig(stage_label_stride=3, plane_geometry="depth")])
+@pytest.mark.parametrize("model_config", [tiny_config(dropout=0.0), tiny_config(predict_plane=False, cascades=False)])
+def test_batched_loss_equals_the_per_output_definition_in_value_and_gradient(config, model_config):
+    batch = _batch()
+    # The second image's glass without depth labels in a band, so L_depth leaves pixels out.
+    batch["glass_depth"][1, :5] = 0.0
+    torch.manual_seed(0)
+    model = MonoGlass3D(model_config)
+    images = torch.rand(2, 3, HEIGHT, WIDTH)
+    gradients = []
+    for loss_of in (monoglass3d_loss, _per_output_loss):
+        model.zero_grad(set_to_none=True)
+        losses = loss_of(model(images), batch, config)
+        losses["total"].backward()
+        gradients.append([p.grad.clone() for p in model.parameters() if p.grad is not None])
+        if loss_of is monoglass3d_loss:
+            batched = {key: value.detach() for key, value in losses.items()}
+        else:
+            reference = {key: value.detach() for key, value in losses.items()}
+    assert batched.keys() == reference.keys()
+    for key in reference:
+        assert batched[key].item() == pytest.approx(reference[key].item(), rel=1e-5, abs=1e-7), key
+    assert len(gradients[0]) == len(gradients[1]) > 0
+    for new, old in zip(*gradients):  # float32 sums in another order: tolerance on each tensor's scale
+        torch.testing.assert_close(new, old, rtol=1e-4, atol=1e-5 * float(old.abs().max()) + 1e-9)

@@ -139,14 +139,15 @@ def plane_distance(
     min_ray_cosine: float = 1e-6,
     max_ray_depth: float = 100.0,
 ) -> torch.Tensor:
-    """Per pixel plane distance loss L_dist (module docstring): normals (N, 3), offsets (N,),
-    rays (N, 3) -> (N,). Finite, with finite gradients, for every input."""
+    """Per pixel plane distance loss L_dist (module docstring): normals (..., N, 3), offsets
+    (..., N), rays (N, 3) -> (..., N) (leading dimensions: several predictions of the same pixels).
+    Finite, with finite gradients, for every input."""
     depth = ray_plane_depth(pred_normal, pred_offset, rays, min_ray_cosine, max_ray_depth)
-    point = depth[:, None] * rays
+    point = depth[..., None] * rays
     # Put P back on the predicted plane exactly (a clamped t leaves it off the plane).
-    point = point - ((pred_normal * point).sum(-1) + pred_offset)[:, None] * pred_normal
+    point = point - ((pred_normal * point).sum(-1) + pred_offset)[..., None] * pred_normal
     offset_error = (gt_normal * point).sum(-1) + gt_offset  # a: signed distance of P
-    sin_squared = torch.linalg.cross(pred_normal, gt_normal).pow(2).sum(-1)
+    sin_squared = torch.linalg.cross(pred_normal, gt_normal.expand_as(pred_normal)).pow(2).sum(-1)
     if kind == "squared":
         return 4.0 * offset_error**2 + 2.0 * spacing**2 * sin_squared
     if kind != "absolute":
@@ -259,38 +260,53 @@ def monoglass3d_loss(output: dict, batch: dict, config: LossConfig | None = None
     terms: dict[str, torch.Tensor] = {}
     weighted: dict[str, torch.Tensor] = {}
 
-    def add(name: str, output_name: str, value: torch.Tensor, weight: float) -> None:
-        terms[f"{name}@{output_name}"] = value.detach()
-        weighted[name] = weighted.get(name, 0.0) + weight * value
+    def add(name: str, output_names: list[str], values: torch.Tensor, weights: tuple[float, ...]) -> None:
+        # values (S,): one term of S outputs; their weighted sum in one product.
+        for output_name, value in zip(output_names, values.detach().unbind(0)):
+            terms[f"{name}@{output_name}"] = value
+        total = (values * values.new_tensor(weights)).sum()
+        weighted[name] = weighted[name] + total if name in weighted else total
 
-    seg_outputs = list(output["stage_seg_logits"]) + [output["seg_logits"]]
-    names = [f"stage{k + 1}" for k in range(len(seg_outputs) - 1)] + ["final"]
-    strides = [config.stage_label_stride] * (len(seg_outputs) - 1) + [1]  # the final output: every pixel
-    seg_weights = _stage_weights(config.seg_stage_weights, len(seg_outputs), "seg_stage_weights")
-    for name, logits, weight, k in zip(names, seg_outputs, seg_weights, strides):
-        logits = _every(_to_label_size(logits, size)[:, 0], k)
-        seen, target = _every(valid, k), _every(glass, k)
-        add("seg_bce", name, masked_bce_with_logits(logits, target, seen), weight)
-        add("seg_iou", name, soft_iou_loss(torch.sigmoid(logits), target, seen, config.iou_smooth), weight)
+    stage_seg = list(output["stage_seg_logits"])
+    stage_names = [f"stage{k + 1}" for k in range(len(stage_seg))]
+    stage_centerness = list(output.get("stage_centerness_logits", []))
+    if stage_centerness and "centerness" not in batch:
+        raise KeyError("the model predicts centerness but the batch has no 'centerness' labels")
+    has_plane = "plane" in output
+    stage_plane = list(output["stage_plane"]) if has_plane else []
+    seg_weights = _stage_weights(config.seg_stage_weights, len(stage_seg) + 1, "seg_stage_weights")
+    plane_weights = _stage_weights(config.plane_stage_weights, len(stage_plane) + 1, "plane_stage_weights")
+    centerness_weights = _stage_weights(config.centerness_stage_weights, len(stage_centerness),
+                                        "centerness_stage_weights")
+    labels = _LabelViews(batch, config, with_planes=has_plane)
 
-    centerness_outputs = list(output.get("stage_centerness_logits", []))
-    if centerness_outputs:
-        if "centerness" not in batch:
-            raise KeyError("the model predicts centerness but the batch has no 'centerness' labels")
-        target = batch["centerness"].to(glass.dtype)
-        weights = _stage_weights(
-            config.centerness_stage_weights, len(centerness_outputs), "centerness_stage_weights"
-        )
-        for name, logits, weight, k in zip(names, centerness_outputs, weights, strides):
-            logits = _every(_to_label_size(logits, size)[:, 0], k)
-            add("centerness", name, masked_bce_with_logits(logits, _every(target, k), _every(valid, k)), weight)
+    # The cascade stages: every prediction resized in one pass, at the stride's pixels only.
+    stride = config.stage_label_stride
+    if stage_seg:
+        maps = _resize_to_labels(stage_seg + stage_centerness + stage_plane, size, stride)
+        count, centers = len(stage_seg), len(stage_centerness)
+        view = labels.at(stride)
+        logits = maps[:, :count]
+        add("seg_bce", stage_names, _bce_per_output(logits, view.glass, view.valid), seg_weights[:-1])
+        add("seg_iou", stage_names, _iou_per_output(logits, view.glass, view.valid, config.iou_smooth),
+            seg_weights[:-1])
+        if centers:
+            add("centerness", stage_names[:centers],
+                _bce_per_output(maps[:, count:count + centers], view.centerness, view.valid), centerness_weights)
+        if stage_plane:
+            planes = maps[:, count + centers:].unflatten(1, (len(stage_plane), 3))
+            for term, values in _plane_terms_per_output(planes, view, config).items():
+                add(f"plane_{term}", stage_names, values, plane_weights[:-1])
 
-    if "plane" in output:
-        plane_outputs = list(output["stage_plane"]) + [output["plane"]]
-        weights = _stage_weights(config.plane_stage_weights, len(plane_outputs), "plane_stage_weights")
-        for name, plane, weight, k in zip(names, plane_outputs, weights, strides):
-            for term, value in plane_loss_terms(_to_label_size(plane, size), batch, config, k).items():
-                add(f"plane_{term}", name, value, weight)
+    # The final output: every labelled pixel.
+    view = labels.at(1)
+    logits = _resize_to_labels([output["seg_logits"]], size, 1)
+    add("seg_bce", ["final"], _bce_per_output(logits, view.glass, view.valid), seg_weights[-1:])
+    add("seg_iou", ["final"], _iou_per_output(logits, view.glass, view.valid, config.iou_smooth), seg_weights[-1:])
+    if has_plane:
+        planes = _resize_to_labels([output["plane"]], size, 1)[:, None]
+        for term, values in _plane_terms_per_output(planes, view, config).items():
+            add(f"plane_{term}", ["final"], values, plane_weights[-1:])
 
     losses = dict(weighted)
     losses["seg"] = config.seg_bce_weight * weighted["seg_bce"] + config.seg_iou_weight * weighted["seg_iou"]
@@ -306,3 +322,145 @@ def monoglass3d_loss(output: dict, batch: dict, config: LossConfig | None = None
     losses["total"] = total
     losses.update(terms)
     return losses
+
+
+# ----------------------------------------------------------------------------- the batched path
+# `monoglass3d_loss` computes the terms of all outputs that share a label stride together: the
+# same formulas as the per-output functions above (the definitions; tests compare the two), with
+# the labels' masks, rays and instance indices built once per batch and stride.
+
+
+def _bilinear_rows(size_out: int, size_in: int, stride: int, dtype: torch.dtype, device) -> torch.Tensor:
+    """(ceil(size_out / stride), size_in) weights of F.interpolate(mode="bilinear",
+    align_corners=False) along one axis, for every `stride`-th output index."""
+    out_index = torch.arange(0, size_out, stride, device=device, dtype=torch.float64)
+    source = ((out_index + 0.5) * (size_in / size_out) - 0.5).clamp(min=0.0)
+    low = source.floor().long().clamp(max=size_in - 1)
+    high = (low + 1).clamp(max=size_in - 1)
+    high_weight = source - low
+    rows = torch.zeros(len(out_index), size_in, dtype=torch.float64, device=device)
+    rows.index_put_((torch.arange(len(out_index), device=device), low), 1.0 - high_weight, accumulate=True)
+    rows.index_put_((torch.arange(len(out_index), device=device), high), high_weight, accumulate=True)
+    return rows.to(dtype)
+
+
+def _resize_to_labels(maps: list[torch.Tensor], size: tuple[int, int], stride: int) -> torch.Tensor:
+    """Maps (B, C_i, h, w) of one grid, float32, concatenated and resized bilinearly to the labels'
+    H x W at every `stride`-th pixel: (B, sum C_i, ceil(H / k), ceil(W / k)). As
+    `_every(_to_label_size(x), k)`, by two small matrix products (no full-size map is made)."""
+    x = torch.cat([m.float() for m in maps], dim=1) if len(maps) > 1 else maps[0].float()
+    height, width = x.shape[-2:]
+    if (height, width) == tuple(size):
+        return _every(x, stride)
+    rows = _bilinear_rows(size[0], height, stride, x.dtype, x.device)
+    columns = _bilinear_rows(size[1], width, stride, x.dtype, x.device)
+    return rows @ x @ columns.T
+
+
+def _bce_per_output(logits: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """`masked_bce_with_logits` of each output: logits (B, S, h, w), target and valid (B, h, w) -> (S,)."""
+    losses = F.binary_cross_entropy_with_logits(logits, target[:, None].expand_as(logits), reduction="none")
+    weights = valid[:, None].to(losses.dtype)
+    return (losses * weights).sum((0, 2, 3)) / weights.sum().clamp(min=1.0)
+
+
+def _iou_per_output(logits: torch.Tensor, target: torch.Tensor, valid: torch.Tensor, smooth: float) -> torch.Tensor:
+    """`soft_iou_loss` of each output's sigmoid: logits (B, S, h, w) -> (S,)."""
+    prob = torch.sigmoid(logits)
+    target = target[:, None]
+    weights = valid[:, None].to(prob.dtype)
+    product = prob * target
+    intersection = (product * weights).sum((2, 3))
+    union = ((prob + target - product) * weights).sum((2, 3))
+    return (1.0 - (intersection + smooth) / (union + smooth)).mean(0)
+
+
+class _Instances:
+    """The eq. 11 grouping of N glass pixels (image index, instance id), built once and applied
+    to the per-pixel losses of several outputs: `mean(losses (S, N)) -> (S,)`, each row as
+    `instance_mean` of that row."""
+
+    def __init__(self, image_index: torch.Tensor, instance_id: torch.Tensor, batch_size: int):
+        self.count = image_index.numel()
+        if self.count == 0:
+            return
+        slots = int(instance_id.max()) + 1
+        self.slot = image_index * slots + instance_id
+        self.slot_total = batch_size * slots
+        counts = torch.bincount(self.slot, minlength=self.slot_total)
+        self.present = counts > 0
+        self.instance_counts = counts[self.present]
+        self.image_of_instance = torch.div(torch.nonzero(self.present).squeeze(1), slots, rounding_mode="floor")
+        image_counts = torch.bincount(self.image_of_instance, minlength=batch_size)
+        self.has_glass = image_counts > 0
+        self.image_counts = image_counts[self.has_glass]
+        self.batch_size = batch_size
+
+    def mean(self, losses: torch.Tensor) -> torch.Tensor:
+        if self.count == 0:
+            return losses.sum(-1)
+        sums = losses.new_zeros(losses.shape[0], self.slot_total).index_add(1, self.slot, losses)
+        instance_means = sums[:, self.present] / self.instance_counts.to(sums.dtype)
+        image_sums = losses.new_zeros(losses.shape[0], self.batch_size).index_add(1, self.image_of_instance,
+                                                                                   instance_means)
+        return (image_sums[:, self.has_glass] / self.image_counts.to(image_sums.dtype)).mean(-1)
+
+
+class _LabelView:
+    """The labels at every `stride`-th pixel, and what the plane terms need of their glass pixels."""
+
+    def __init__(self, batch: dict, stride: int, rays: torch.Tensor | None, config: LossConfig):
+        self.valid = _every(batch["valid"].bool(), stride)
+        self.glass = _every(batch["glass_mask"].float(), stride)
+        self.centerness = _every(batch["centerness"].float(), stride) if "centerness" in batch else None
+        if rays is None:
+            return
+        plane_id = _every(batch["plane_id"], stride)
+        self.mask = (plane_id > 0) & self.valid
+        image_index = torch.nonzero(self.mask)[:, 0]
+        instance_id = plane_id[self.mask]
+        self.instances = _Instances(image_index, instance_id, plane_id.shape[0])
+        self.target = _every(batch["plane_map"], stride).permute(0, 2, 3, 1)[self.mask].float()
+        self.rays = rays[:, ::stride, ::stride][self.mask]
+        if config.plane_geometry == "distance":
+            self.gt_normal = normal_from_angles(self.target[:, 0], self.target[:, 1])
+        else:
+            depth_target = _every(batch["glass_depth"], stride)[self.mask].float()
+            self.labelled = depth_target > 0
+            self.depth_target = depth_target[self.labelled]
+            self.labelled_instances = _Instances(image_index[self.labelled], instance_id[self.labelled],
+                                                 plane_id.shape[0])
+
+
+class _LabelViews:
+    """`at(stride)`: the batch's `_LabelView` at that stride, built on first use."""
+
+    def __init__(self, batch: dict, config: LossConfig, with_planes: bool):
+        self.batch, self.config, self.views = batch, config, {}
+        self.rays = None
+        if with_planes:
+            height, width = batch["plane_id"].shape[-2:]
+            self.rays = pixel_rays(batch["K"].float(), height, width)
+
+    def at(self, stride: int) -> _LabelView:
+        if stride not in self.views:
+            self.views[stride] = _LabelView(self.batch, stride, self.rays, self.config)
+        return self.views[stride]
+
+
+def _plane_terms_per_output(planes: torch.Tensor, view: _LabelView, config: LossConfig) -> dict[str, torch.Tensor]:
+    """`plane_loss_terms` of S plane maps (B, S, 3, h, w) at the view's pixels: term -> (S,)."""
+    pred = planes.permute(1, 0, 3, 4, 2)[:, view.mask]  # (S, N, 3)
+    terms = {"param": view.instances.mean(plane_param_l1(pred, view.target))}
+    pred_normal = normal_from_angles(pred[..., 0], pred[..., 1])
+    if config.plane_geometry == "distance":
+        distance = plane_distance(pred_normal, pred[..., 2], view.gt_normal, view.target[:, 2], view.rays,
+                                  config.distance_spacing_m, config.distance_kind, config.min_ray_cosine,
+                                  config.max_ray_depth_m)
+        terms["dist"] = view.instances.mean(distance)
+    else:
+        labelled = view.labelled
+        depth = ray_plane_depth(pred_normal[:, labelled], pred[:, labelled, 2], view.rays[labelled],
+                                config.min_ray_cosine, config.max_ray_depth_m)
+        terms["depth"] = view.labelled_instances.mean((depth - view.depth_target).abs())
+    return terms
