@@ -73,7 +73,7 @@ class Trainer:
         # Everything that can fail on bad input is checked before the run folder is touched.
         payload = self._check_folder(init, resume)
         self.splits = engine_data.build_splits(config.data, origin)
-        samples = self.out / SAMPLE_CACHE
+        samples = Path(config.data.sample_cache_dir) if config.data.sample_cache_dir else self.out / SAMPLE_CACHE
         self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed, origin, samples)
         self.val_sets = engine_data.validation_datasets(config.data, self.splits, samples)
         self._check_validation_keys()

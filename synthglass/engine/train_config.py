@@ -169,6 +169,11 @@ class DataSection:
         "(sample_cache/, .npy, 37 bytes per pixel at the training size) after its first read, so "
         "later epochs only augment (synthglass.data.sample_cache). Same samples either way.",
         run_only=True, added_later=True)
+    sample_cache_dir: str | None = setting(
+        None,
+        "Folder for the sample cache instead of the run folder: runs on the same data can share it "
+        "(entries are named by their source files and the resize settings). None: <run>/sample_cache.",
+        run_only=True, added_later=True)
     skip_bad: bool = setting(
         False,
         "Replace a sample whose files are unreadable by another one (counted and logged) instead "
