@@ -45,7 +45,7 @@ def _train_benchmark():
 
 
 def measure(run: Path, variant: str, stride: int, batch: int, steps: int, warmup: int, width: int,
-            height: int) -> dict[str, float]:
+            height: int, fused_adamw: bool = False) -> dict[str, float]:
     """Mean seconds per batch of each part over `steps` steps after `warmup`."""
     config = load_config(CONFIG, [f"data.sources.0.root={run}", f"model.variant={variant}",
                                   f"data.width={width}", f"data.height={height}", f"data.batch_size={batch}",
@@ -54,7 +54,7 @@ def measure(run: Path, variant: str, stride: int, batch: int, steps: int, warmup
     mixture = engine_data.training_mixture(config.data, splits, 0, str(CONFIG))
     torch.manual_seed(0)
     model = network.MonoGlass3D(config.model.resolved())
-    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, **({"fused": True} if fused_adamw else {}))
     model.train()
     totals = {"load": 0.0, "forward": 0.0, "loss": 0.0, "backward": 0.0, "optimiser": 0.0}
     for step in range(warmup + steps):
@@ -91,6 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--height", type=int, default=182)
     parser.add_argument("--steps", type=int, default=6)
     parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--fused-adamw", action="store_true", help="AdamW(fused=True), as `synthglass train` now uses")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results_train_parts.md")
     args = parser.parse_args(argv)
     bench = _train_benchmark()
@@ -100,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
         run = bench.make_run(Path(scratch) / "data", args.batch * 4, args.width, args.height)
         for variant in args.variants.split(","):
             for stride in [int(s) for s in args.strides.split(",")]:
-                parts = measure(run, variant, stride, args.batch, args.steps, args.warmup, args.width, args.height)
+                parts = measure(run, variant, stride, args.batch, args.steps, args.warmup, args.width, args.height,
+                                args.fused_adamw)
                 rows.append((variant, stride, parts))
                 print(f"{variant} stride {stride}: {args.batch / parts['step']:.2f} images/s", file=sys.stderr)
     command = "python benchmarks/train_parts.py " + " ".join(
@@ -111,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
         f"- date: {datetime.date.today().isoformat()}; machine: {bench.machine()}; python "
         f"{platform.python_version()}, torch {torch.__version__}, torch threads {torch.get_num_threads()}",
         f"- command: {command.strip()}",
-        f"- 1-minute load average when it started: {load_before:.1f}",
+        f"- 1-minute load average when it started: {load_before:.1f}, at the end: {os.getloadavg()[0]:.1f}",
+        f"- synthglass from {Path(network.__file__).parents[2]}; AdamW {'fused' if args.fused_adamw else 'per parameter'}",
         f"- milliseconds per batch, mean of {args.steps} steps after {args.warmup}; images/s = batch / step",
         "",
         "| variant | parameters | stage label stride | load | forward | loss | backward | optimiser | step | images/s |",
