@@ -125,6 +125,15 @@ def profile_case(run: Path, variant: str, width: int, height: int, batch: int, s
     return summarise(prof.events(), steps)
 
 
+def _in_backward(event) -> bool:
+    parent = event.cpu_parent
+    while parent is not None:
+        if parent.name.startswith("autograd::engine::evaluate_function:"):
+            return True
+        parent = parent.cpu_parent
+    return False
+
+
 def summarise(events, steps: int) -> dict:
     """Per part: forward and backward ms per step; per operator: self ms per step; step ms."""
     ranges = sorted(((e.time_range.start, e.time_range.end, e.name[len(PREFIX):]) for e in events
@@ -144,22 +153,19 @@ def summarise(events, steps: int) -> dict:
     part_of_sequence: dict[int, str] = {}
     backward = defaultdict(float)
     operators = defaultdict(float)
-    # Top-level operators only (their children are inside their time).
     for event in events:
-        if event.name.startswith("aten::") or event.name.startswith("autograd::"):
-            pass
         if event.name.startswith("aten::"):
             operators[event.name] += event.self_cpu_time_total
     for event in events:
         if not event.name.startswith("aten::") or event.cpu_parent is None:
             continue
-        parent = event.cpu_parent
-        if not (parent.name.startswith(PREFIX) or parent.name == "step"):
-            continue  # a nested aten op: its top-level op carries it
         part = innermost(event.time_range.start) or "other"
-        forward[part] += event.cpu_time_total
-        if event.sequence_nr >= 0:
+        # Autograd numbers the op that records a node, often a nested one (linear -> addmm).
+        if event.sequence_nr >= 0 and not _in_backward(event):
             part_of_sequence.setdefault(event.sequence_nr, part)
+        parent = event.cpu_parent
+        if parent.name.startswith(PREFIX) or parent.name == "step":
+            forward[part] += event.cpu_time_total  # top-level ops only: children are inside their time
     for event in events:
         if event.name.startswith("autograd::engine::evaluate_function:"):
             part = part_of_sequence.get(event.sequence_nr, "other")

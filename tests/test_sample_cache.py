@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -99,3 +100,31 @@ def test_the_settings_of_the_resize_name_the_entry(run, tmp_path):
     large.use_sample_cache(tmp_path / "cache")
     assert small[0]["image"].shape[-2:] == (28, 28) and large[0]["image"].shape[-2:] == (42, 56)
     assert len(list((tmp_path / "cache").glob("*.npy"))) == 2
+
+
+def test_a_run_with_the_cache_learns_as_one_without(run, tmp_path):
+    from synthglass.engine.logging import read_csv
+    from synthglass.engine.train import train
+    from synthglass.engine.train_config import load_config
+    from synthglass.resources import config_file
+
+    for index in range(3, 6):
+        _write(run, index, seed=index)
+
+    def config(cache: bool):
+        return load_config(config_file("smoke"), [
+            f"data.sources.0.root={run}", "data.width=56", "data.height=42", "data.photometric=true",
+            "train.max_steps=3", "train.progress=false", "data.val_fraction=0.2", "data.native_test_fraction=0.0",
+            f"data.sample_cache={str(cache).lower()}", "train.threads=1"])
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the tiny model's random encoder
+        train(config(False), tmp_path / "plain", device="cpu", origin="test")
+        train(config(True), tmp_path / "cached", device="cpu", origin="test")
+    columns = ("step", "loss_total", "loss_seg", "loss_plane", "grad_norm")
+    plain, cached = read_csv(tmp_path / "plain" / "train.csv"), read_csv(tmp_path / "cached" / "train.csv")
+    assert [[row[c] for c in columns] for row in plain] == [[row[c] for c in columns] for row in cached]
+    assert len(plain) == 3
+    assert read_csv(tmp_path / "plain" / "val.csv")[0]["val/loss"] == read_csv(tmp_path / "cached" / "val.csv")[0]["val/loss"]
+    assert list((tmp_path / "cached" / "sample_cache").rglob("*.npy"))
+    assert not (tmp_path / "plain" / "sample_cache").exists()
