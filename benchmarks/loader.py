@@ -35,8 +35,11 @@ from torch.utils.data import DataLoader
 from synthglass.data.datasets import GS3DDataset, NativeDataset
 from synthglass.data.transforms import training_transform
 from synthglass.formats import gs3d, native
-from synthglass.formats.examples import example_sample
 from synthglass.formats.export_gs3d import export_run
+
+# The hand-made samples live with the tests, outside the package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.examples import example_sample  # noqa: E402
 
 
 def _smooth_image(rng: np.random.Generator, width: int, height: int) -> np.ndarray:

@@ -5,7 +5,7 @@
                                [--out benchmarks/results_train.md]
 
 Runs `synthglass train` (the engine, in-process) with configs/pretrain_synthetic.yaml on a native
-run of hand-made samples (630 x 504 unless --width/--height) (formats.examples: exact labels, written in the synthglass/1
+run of hand-made samples (630 x 504 unless --width/--height) (tests/examples.py: exact labels, written in the synthglass/1
 format, so reading PNG/EXR, resizing, flips and jitter all happen as in real training), with the
 backbone randomly initialised (the speed does not depend on the weights). A step's time is the
 wall time from the end of the previous step, so it includes waiting for the DataLoader; the first
@@ -31,9 +31,11 @@ import torch
 from synthglass.engine.train_config import load_config
 from synthglass.engine.logging import read_csv
 from synthglass.engine.train import train
-from synthglass.formats import examples, native
+from synthglass.formats import native
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the hand-made samples live with the tests, outside the package
+from tests import examples  # noqa: E402
 CONFIG = ROOT / "synthglass" / "configs" / "pretrain_synthetic.yaml"
 
 

@@ -7,7 +7,7 @@
 Each part is timed on its own, in one process, with every core as torch threads, for each model
 variant and each `loss.stage_label_stride`: loading is the training dataset's reading and
 augmentation of one batch (configs/small_cpu.yaml's pipeline on hand-made samples,
-formats.examples); the network parts run on that batch. "step" is their sum, and images/s is
+tests/examples.py); the network parts run on that batch. "step" is their sum, and images/s is
 batch / step: what training reaches with `data.num_workers: 0` (with workers, loading overlaps
 the network, on the same cores). Writes a markdown table with the machine, command and date.
 """

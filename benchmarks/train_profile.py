@@ -5,7 +5,7 @@
 
 For each case (variant:WIDTHxHEIGHT:batch) a model of that variant (random weights) takes
 `--warmup` steps, then `--steps` steps under torch.profiler on one fixed batch of hand-made
-samples (formats.examples, configs/small_cpu.yaml's loss settings for small-cnn, the defaults
+samples (tests/examples.py, configs/small_cpu.yaml's loss settings for small-cnn, the defaults
 otherwise): forward, loss, backward, gradient clipping and AdamW, as `synthglass train` runs them.
 
 - By module: every forward operator is attributed to the innermost part it ran in (encoder,

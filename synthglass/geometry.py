@@ -82,11 +82,6 @@ def intrinsics_from_fov(width: int, height: int, fov_x_deg: float) -> np.ndarray
     )
 
 
-def fov_x_deg_from_intrinsics(K, width: int) -> float:
-    """Horizontal field of view, in degrees, of an image of `width` pixels with intrinsics K."""
-    return float(np.degrees(2.0 * np.arctan(width / (2.0 * np.asarray(K)[0, 0]))))
-
-
 def scale_intrinsics(K, scale_x: float, scale_y: float) -> np.ndarray:
     """K after resizing the image by (scale_x, scale_y): pixel edges scale, centres sit at +0.5."""
     K = np.array(K, dtype=np.float64)

@@ -1,4 +1,5 @@
-"""Hand-made samples with exact labels, for tests and benchmarks (no renderer needed).
+"""Hand-made samples with exact labels, for tests and benchmarks (no renderer needed; kept out
+of the package, which never uses them).
 
 Each pane is an image-space rectangle of pixels lying on a plane in the camera frame; its depth
 is that plane's exact z-depth (geometry.depth_from_plane), its corners the rectangle's corner

@@ -426,7 +426,7 @@ def smoke(tmp_path_factory):
     real training split, one seed."""
     out = tmp_path_factory.mktemp("study") / "smoke"
     config = load_config(SMOKE)
-    summary = study_run.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    summary = study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).run()
     return out, config, summary
 
 
@@ -590,7 +590,7 @@ def test_rerun_skips_finished_cells(smoke):
     out, config, first = smoke
     stamps = {p: p.stat().st_mtime_ns for p in (out / "cells").glob("*/metrics.json")}
     LOG.clear()
-    summary = study_run.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    summary = study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).run()
     assert summary.finished == [] and summary.failed == []
     assert sorted(summary.skipped) == sorted(first.finished)
     assert sum("finished earlier, skipped" in line for line in LOG) == len(stamps)
@@ -600,7 +600,7 @@ def test_rerun_skips_finished_cells(smoke):
     best = metrics.parent / "train" / "best.pt"
     best_stamp = best.stat().st_mtime_ns
     metrics.unlink()
-    summary = study_run.run_ablation(config, out, origin=str(SMOKE), device="cpu", log=quiet)
+    summary = study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).run()
     assert summary.finished == [metrics.parent.name] and len(summary.skipped) == len(stamps) - 1
     assert metrics.is_file() and best.stat().st_mtime_ns == best_stamp
 
@@ -613,7 +613,7 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
         "matrix.sources=[pretrain_finetune, real_only]", "matrix.real_fractions=[1.0]",
         f"pretrain.set=[model.backbone_weights={missing}]"])
     study_out = tmp_path / "failing"
-    summary = study_run.run_ablation(config, study_out, origin="failing study", device="cpu", log=quiet)
+    summary = study_run.Study(config, study_out, "failing study", device="cpu", log=quiet).run()
     assert len(summary.failed) == 1 and summary.failed[0].startswith("pretrain_finetune-")
     assert len(summary.finished) == 1 and summary.finished[0].startswith("real_only-")
     error = (study_out / "cells" / summary.failed[0] / "error.txt").read_text()

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from synthglass.cli import main
-from synthglass.formats import examples, native
+from synthglass.formats import native
+from tests import examples
 
 
 def test_help_describes_the_tool_for_a_user(capsys):

@@ -18,7 +18,7 @@ from synthglass.data.mixture import MixtureDataset
 from synthglass.data.transforms import evaluation_transform, training_transform
 from synthglass.errors import DataError
 from synthglass.formats import exr, gs3d, native
-from synthglass.formats.examples import example_sample
+from tests.examples import example_sample
 from synthglass.formats.export_gs3d import export_run
 
 SCHEMA = {
@@ -127,7 +127,7 @@ def test_loader_batches_and_is_worker_count_independent(run_dir):
 # ----------------------------------------------------------------------------- splits
 
 
-def test_native_split_is_deterministic_disjoint_and_matches_the_export(run_dir, gs3d_root, tmp_path):
+def test_native_split_is_deterministic_disjoint_and_matches_the_export(run_dir, gs3d_root):
     record = splits.native_split(run_dir, test_fraction=0.25, val_fraction=0.25)
     assert record == splits.native_split(run_dir, test_fraction=0.25, val_fraction=0.25)
     members = [set(record[name]) for name in ("train", "val", "test")]
@@ -135,12 +135,6 @@ def test_native_split_is_deterministic_disjoint_and_matches_the_export(run_dir, 
     assert all(members), "each split is non-empty for this run"
     exported_test = {int(name.split("/")[-1]) for name, _ in gs3d.list_frames(gs3d_root, "test")}
     assert set(record["test"]) == exported_test
-    splits.save_split(tmp_path / "split.json", record)
-    assert splits.load_split(tmp_path / "split.json") == json.loads(json.dumps(record))
-    record["val"].append(record["test"][0])
-    splits.save_split(tmp_path / "bad.json", record)
-    with pytest.raises(DataError, match="bad.json: splits overlap"):
-        splits.load_split(tmp_path / "bad.json")
 
 
 def test_gs3d_validation_is_whole_training_sequences(gs3d_root):
@@ -172,6 +166,12 @@ class _Tagged(Dataset):
         return {"source": self.tag, "item": index}
 
 
+def source_counts(mixture: MixtureDataset) -> dict[str, int]:
+    """Items per source in the mixture's schedule of this epoch."""
+    counts = np.bincount(mixture.source_of, minlength=len(mixture.sources))
+    return {name: int(count) for name, count in zip(mixture.names, counts)}
+
+
 def test_mixture_draws_sources_in_the_requested_ratio():
     mixture = MixtureDataset({"synthetic": _Tagged("synthetic", 40), "real": _Tagged("real", 7)},
                              {"synthetic": 3.0, "real": 1.0}, length=200, seed=1)
@@ -184,10 +184,10 @@ def test_mixture_draws_sources_in_the_requested_ratio():
     first_order = [d["source"] for d in drawn]
     mixture.set_epoch(1)
     assert [mixture[i]["source"] for i in range(200)] != first_order
-    assert mixture.source_counts() == {"real": 50, "synthetic": 150}
+    assert source_counts(mixture) == {"real": 50, "synthetic": 150}
     # Uneven ratios round by largest remainder: 1:1:1 of 10 is 4, 3, 3.
     three = MixtureDataset({k: _Tagged(k, 5) for k in "abc"}, {k: 1.0 for k in "abc"}, length=10)
-    assert three.source_counts() == {"a": 4, "b": 3, "c": 3}
+    assert source_counts(three) == {"a": 4, "b": 3, "c": 3}
     with pytest.raises(ValueError, match="weights must be finite"):
         MixtureDataset({"a": _Tagged("a", 1)}, {"a": 0.0})
 

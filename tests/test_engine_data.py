@@ -14,8 +14,9 @@ from synthglass.engine.data import (EpochBatches, ShardBatches, build_splits, co
                                     training_mixture)
 from synthglass.engine.logging import CsvLog, read_csv
 from synthglass.errors import UserError
-from synthglass.formats import examples, gs3d, native
+from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
+from tests import examples
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,8 @@ import pytest
 from synthglass.engine.train_config import load_config
 from synthglass.engine.logging import read_csv
 from synthglass.engine.train import train
-from synthglass.formats import examples, native
+from synthglass.formats import native
+from tests import examples
 
 SMOKE = Path(__file__).resolve().parents[1] / "synthglass" / "configs" / "smoke.yaml"
 pytestmark = pytest.mark.filterwarnings("ignore:no backbone weights given")

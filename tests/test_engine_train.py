@@ -23,7 +23,8 @@ from synthglass.engine.logging import read_csv
 from synthglass.engine.train import Trainer, TrainingError, train
 from synthglass.engine.train_config import load_config
 from synthglass.errors import UserError
-from synthglass.formats import examples, exr, gs3d, png
+from synthglass.formats import exr, gs3d, png
+from tests import examples
 
 SMOKE = Path(__file__).resolve().parents[1] / "synthglass" / "configs" / "smoke.yaml"
 WIDTH, HEIGHT = 84, 70
@@ -32,7 +33,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:no backbone weights given")
 
 
 def write_gs3d_root(root: Path, sequences: dict[str, int], split: str, seed: int) -> None:
-    """Hand-made GS3D frames: rectangles of glass on exact planes (formats.examples)."""
+    """Hand-made GS3D frames: rectangles of glass on exact planes (tests/examples.py)."""
     rng = np.random.default_rng(seed)
     for sequence, count in sequences.items():
         for number in range(count):

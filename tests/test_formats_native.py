@@ -14,7 +14,7 @@ import pytest
 
 from synthglass.errors import DataError
 from synthglass.formats import exr, native, png
-from synthglass.formats.examples import example_sample
+from tests.examples import example_sample
 
 
 def _write(folder: Path, seed: int = 0, **overrides) -> dict:

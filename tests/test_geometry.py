@@ -6,6 +6,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from synthglass import geometry
+from synthglass.family_schema import REAL_FOV_X_DEG
 
 finite = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)
 angle1 = st.floats(-np.pi / 2, np.pi / 2, allow_nan=False)
@@ -108,16 +109,21 @@ def test_flip_angles_match_mirrored_normals(theta1, theta2, horizontal):
 # ----------------------------------------------------------------------------- intrinsics
 
 
+def fov_x_deg_from_intrinsics(K, width: int) -> float:
+    """Horizontal field of view, in degrees, of an image of `width` pixels with intrinsics K."""
+    return float(np.degrees(2.0 * np.arctan(width / (2.0 * np.asarray(K)[0, 0]))))
+
+
 def test_intrinsics_from_fov_by_hand():
     K = geometry.intrinsics_from_fov(640, 480, 90.0)
     np.testing.assert_allclose(K, [[320.0, 0.0, 319.5], [0.0, 320.0, 239.5], [0.0, 0.0, 1.0]])
-    assert np.isclose(geometry.fov_x_deg_from_intrinsics(K, 640), 90.0)
+    assert np.isclose(fov_x_deg_from_intrinsics(K, 640), 90.0)
 
 
 def test_real_camera_focal_length():
     # 6 mm lens, 4.8 um pixels: fx = 1250 px at 1280 px width, fov_x ~ 54 deg.
-    fov = geometry.fov_x_deg_from_intrinsics([[6e-3 / 4.8e-6]], 1280)
-    assert 53.5 < fov < 54.5
+    fov = fov_x_deg_from_intrinsics([[6e-3 / 4.8e-6]], 1280)
+    assert 53.5 < fov < 54.5 and np.isclose(fov, REAL_FOV_X_DEG)
 
 
 @given(st.integers(16, 2000), st.integers(16, 2000), st.floats(20, 120), st.integers(16, 2000), st.integers(16, 2000))

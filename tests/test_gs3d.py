@@ -16,7 +16,7 @@ from synthglass.data.schema import sample_from_gs3d, sample_from_native
 from synthglass.data.splits import gs3d_split
 from synthglass.errors import DataError, UserError
 from synthglass.formats import gs3d, native
-from synthglass.formats.examples import example_sample
+from tests.examples import example_sample
 from synthglass.formats.export_gs3d import RECORD_FILE, export_run
 
 

@@ -12,8 +12,9 @@ torch = pytest.importorskip("torch")
 
 from synthglass.data.datasets import GS3DDataset, NativeDataset  # noqa: E402
 from synthglass.data.transforms import Compose, Normalize, PhotometricJitter, RandomFlip, Resize  # noqa: E402
-from synthglass.formats import examples, native  # noqa: E402
+from synthglass.formats import native  # noqa: E402
 from synthglass.formats.export_gs3d import export_run  # noqa: E402
+from tests import examples  # noqa: E402
 
 
 def _write(run, index, seed):

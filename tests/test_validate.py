@@ -12,7 +12,7 @@ import pytest
 from synthglass import cli
 from synthglass.formats import validation
 from synthglass.formats import exr, gs3d, native
-from synthglass.formats.examples import example_sample
+from tests.examples import example_sample
 from synthglass.formats.export_gs3d import export_run
 
 

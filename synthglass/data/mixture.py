@@ -106,8 +106,3 @@ class MixtureDataset(Dataset):
 
     def __getitem__(self, position: int) -> dict:
         return self.sources[self.source_of[position]][int(self.item_of[position])]
-
-    def source_counts(self) -> dict[str, int]:
-        """Items per source in this epoch's schedule."""
-        counts = np.bincount(self.source_of, minlength=len(self.sources))
-        return {name: int(count) for name, count in zip(self.names, counts)}

@@ -6,15 +6,15 @@
   sequences (no frame of a validation sequence is trained on): the sequences sorted by the
   split key of their name, the first round(val_fraction x count) of them (at least one when
   val_fraction > 0 and there are two or more).
-A split record (JSON) lists every member, so a training run saves exactly what it used.
+A split record lists every member, so a training run saves exactly what it used
+(engine/data.save_split_records).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from synthglass.errors import DataError
-from synthglass.formats import gs3d, jsonio, native
+from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split, unit_hash
 
 SPLIT_FORMAT = "synthglass-split/1"
@@ -64,23 +64,3 @@ def gs3d_split(root: Path | str, val_fraction: float = 0.1) -> dict:
         "val": [name for name in train if gs3d.sequence_of(name) in held_out],
         "test": test,
     }
-
-
-def save_split(path: Path | str, record: dict) -> None:
-    """Write a split record (deterministic JSON)."""
-    jsonio.write_json(path, jsonio.ordered(record, ("format", "source", "root", "rule") + SPLIT_NAMES))
-
-
-def load_split(path: Path | str) -> dict:
-    """Read and check a split record; DataError naming the file."""
-    path = Path(path)
-    record = jsonio.read_json(path)
-    if not isinstance(record, dict) or record.get("format") != SPLIT_FORMAT:
-        raise DataError(f"{path}: not a {SPLIT_FORMAT} split record")
-    for name in SPLIT_NAMES:
-        if not isinstance(record.get(name), list):
-            raise DataError(f"{path}: '{name}' must be a list")
-    overlap = (set(record["train"]) | set(record["val"])) & set(record["test"])
-    if overlap or set(record["train"]) & set(record["val"]):
-        raise DataError(f"{path}: splits overlap")
-    return record

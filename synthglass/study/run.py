@@ -491,10 +491,3 @@ def flat_metrics(overall: dict) -> dict[str, float]:
             value = values.get(key)
             flat[name] = math.nan if value is None else float(value)
     return flat
-
-
-def run_ablation(config: AblationConfig, out: Path | str, origin: str = "<config>", device: str = "auto",
-                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1)) -> AblationSummary:
-    """Run every missing cell (of `shard`) of the study into `out`; write results.csv, results.md
-    and the plots."""
-    return Study(config, out, origin, device, threads, log, shard).run()
