@@ -328,6 +328,7 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
     """
     if width < 1 or height < 1 or spp < 1:
         raise ValueError(f"need width, height, spp >= 1, got {width}x{height} at {spp} spp")
+    # Mitsuba's own range: pixel_hits needs first hits only (1); samples need 2 (job/worker.RenderSettings).
     if max_depth < 1 and max_depth != -1:
         raise ValueError(f"max_depth must be >= 1 (or -1: unbounded), got {max_depth}")
     registry = _Registry()

@@ -44,11 +44,11 @@ class RenderSection:
     """How a render set is made (`synthglass.job.worker.RenderSettings` plus job options; the
     defaults are those of `synthglass render`)."""
 
-    width: int = setting(630, "Image width in pixels (the paper trains at 630).")
-    height: int = setting(504, "Image height in pixels (the paper trains at 504).")
+    width: int = setting(RenderSettings.width, "Image width in pixels (the paper trains at 630).")
+    height: int = setting(RenderSettings.height, "Image height in pixels (the paper trains at 504).")
     spp: int = setting(RenderSettings.spp, "Samples per pixel of the path tracer (the default of "
                        "`synthglass render`).")
-    max_depth: int = setting(12, "Longest light path.")
+    max_depth: int = setting(RenderSettings.max_depth, "Longest light path.")
     denoise: bool = setting(
         RenderSettings.denoise,
         "Open Image Denoise on the image (labels are never denoised), as `synthglass render` does by "
