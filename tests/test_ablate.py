@@ -287,7 +287,7 @@ def table_lines(markdown: str, heading: str) -> list[list[str]]:
 def test_markdown_mean_spread_and_bold_best():
     groups = study_report.group_rows(fake_rows())
     table = [groups[g] for g in (*BUDGET_GROUPS, "mixed-0.5")]
-    study = study_report.Study("Study", "real data", False, sources=table)
+    study = study_report.ReportTables("Study", "real data", False, sources=table)
     metrics = ["iou", "abs_rel", "delta1", "ber"]
     text = study_report.render_markdown(study, metrics, metrics, {})
     lines = table_lines(text, "## Training sources and real-data budget")
@@ -365,7 +365,8 @@ def test_hardest_test_groups_and_the_rest_are_pooled_over_their_images(tmp_path)
     spread = float(np.std(rest, ddof=1))
     assert cells[1] == f"2.500 ± {float(np.std([2.0, 3.0], ddof=1)):.3f}"
     assert cells[2] == f"{np.mean(rest):.3f} ± {spread:.3f}"
-    study = study_report.Study("Study", "real data", False, sources=list(groups.values()), hardest_groups=1)
+    study = study_report.ReportTables("Study", "real data", False, sources=list(groups.values()),
+                                      hardest_groups=1)
     text = study_report.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
     assert "## Hardest test groups" in text and "### Abs. Rel. ↓" in text and "### IoU ↑" in text
     study.hardest_groups = 0
@@ -426,7 +427,7 @@ def smoke(tmp_path_factory):
     real training split, one seed."""
     out = tmp_path_factory.mktemp("study") / "smoke"
     config = load_config(SMOKE)
-    summary = study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
     return out, config, summary
 
 
@@ -528,7 +529,7 @@ def test_smoke_baselines_are_the_trivial_predictors_measured_on_the_test_split(s
     assert math.isfinite(float(rows["baseline:median_depth"]["abs_rel"]))
     assert rows["baseline:untrained"]["seed"] == str(config.matrix.seeds[0])
     before = (out / "baselines.json").stat().st_mtime_ns
-    study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).write_outputs()
+    study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).write_outputs()
     assert (out / "baselines.json").stat().st_mtime_ns == before  # cached, not measured again
 
 
@@ -590,7 +591,7 @@ def test_rerun_skips_finished_cells(smoke):
     out, config, first = smoke
     stamps = {p: p.stat().st_mtime_ns for p in (out / "cells").glob("*/metrics.json")}
     LOG.clear()
-    summary = study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
     assert summary.finished == [] and summary.failed == []
     assert sorted(summary.skipped) == sorted(first.finished)
     assert sum("finished earlier, skipped" in line for line in LOG) == len(stamps)
@@ -600,7 +601,7 @@ def test_rerun_skips_finished_cells(smoke):
     best = metrics.parent / "train" / "best.pt"
     best_stamp = best.stat().st_mtime_ns
     metrics.unlink()
-    summary = study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
     assert summary.finished == [metrics.parent.name] and len(summary.skipped) == len(stamps) - 1
     assert metrics.is_file() and best.stat().st_mtime_ns == best_stamp
 
@@ -613,7 +614,7 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
         "matrix.sources=[pretrain_finetune, real_only]", "matrix.real_fractions=[1.0]",
         f"pretrain.set=[model.backbone_weights={missing}]"])
     study_out = tmp_path / "failing"
-    summary = study_run.Study(config, study_out, "failing study", device="cpu", log=quiet).run()
+    summary = study_run.StudyRunner(config, study_out, "failing study", device="cpu", log=quiet).run()
     assert len(summary.failed) == 1 and summary.failed[0].startswith("pretrain_finetune-")
     assert len(summary.finished) == 1 and summary.finished[0].startswith("real_only-")
     error = (study_out / "cells" / summary.failed[0] / "error.txt").read_text()
@@ -641,7 +642,7 @@ def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke,
                                      "matrix.real_fractions=[1.0]", f"pretrain.set={length}",
                                      f"finetune.set={length}", *overrides])
         LOG.clear()
-        study = study_run.Study(config, tmp_path / "study", name, device="cpu", log=quiet)  # one --out
+        study = study_run.StudyRunner(config, tmp_path / "study", name, device="cpu", log=quiet)  # one --out
         assert len(study.run().finished) == 2
         (job,) = {study.planner.pretrain_id(study_cells.pretrain_of(cell, config))
                   for cell in study.cells if cell.source == "synthetic_only"}
@@ -670,7 +671,7 @@ def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke,
 
 def test_shards_partition_the_cells_and_keep_pretrainings_together(smoke):
     out, config, _ = smoke
-    studies = [study_run.Study(config, out, str(SMOKE), device="cpu", log=quiet, shard=(i, 3))
+    studies = [study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet, shard=(i, 3))
                for i in range(3)]
     shard_of = {cell: studies[0].shard_of(cell) for cell in studies[0].cells}
     assert all(study.shard_of(cell) == shard_of[cell] for study in studies for cell in study.cells)

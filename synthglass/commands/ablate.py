@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from synthglass.errors import UserError
-    from synthglass.study.run import Study
+    from synthglass.study.run import StudyRunner
     from synthglass.study.study_config import documented_config, load_config
 
     if args.threads is not None and args.threads < 1:
@@ -51,8 +51,8 @@ def run(args: argparse.Namespace) -> int:
     if sum((args.prepare, args.report_only)) > 1:
         raise UserError("--prepare and --report-only exclude each other")
     out = args.out if args.out is not None else Path("runs") / args.config.stem
-    study = Study(config, out, str(args.config), device=args.device, threads=args.threads,
-                         shard=(shard.index, shard.count), build=not args.report_only)
+    study = StudyRunner(config, out, str(args.config), device=args.device, threads=args.threads,
+                        shard=(shard.index, shard.count), build=not args.report_only)
     if args.report_only:
         outputs = study.write_outputs()
         print("wrote " + ", ".join(outputs.values()))

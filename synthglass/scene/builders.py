@@ -16,13 +16,13 @@ import numpy as np
 
 from synthglass.family_schema import Family, FamilyConfig
 from synthglass.scene import (
-    atrium, corridor, curtain_wall, glass_boxes, layered, room_family, shopfront, skylight, stair,
+    atrium, corridor, curtain_wall, layered, meeting_room, room_family, shopfront, skylight, stair,
 )
 from synthglass.scene.types import Scene
 
 # Every builder a family file may name, in the order error messages list them.
 FAMILIES: dict[str, Family] = {module.FAMILY.name: module.FAMILY for module in (
-    room_family, corridor, shopfront, atrium, stair, curtain_wall, glass_boxes, layered, skylight)}
+    room_family, corridor, shopfront, atrium, stair, curtain_wall, meeting_room, layered, skylight)}
 
 
 def build_scene_and_config(config: FamilyConfig, rng: np.random.Generator) -> tuple[Scene, FamilyConfig]:

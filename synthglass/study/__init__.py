@@ -5,6 +5,6 @@
   class each;
 - `cells`: the cells the matrix asks for, their training configs and stable ids;
 - `data`: the renders, exports and proxy target a study caches and shares between cells;
-- `run`: `Study`, which runs the missing cells and writes the outputs;
+- `run`: `StudyRunner`, which runs the missing cells and writes the outputs;
 - `report`: results.csv, results.md and the plots.
 """

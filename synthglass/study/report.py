@@ -308,7 +308,7 @@ def _size_text(size: int | None) -> str:
 
 
 @dataclass
-class Study:
+class ReportTables:
     """Which groups belong to which table (filled by the orchestrator from the matrix)."""
 
     title: str
@@ -325,7 +325,7 @@ class Study:
     """Test groups per plot metric in the hardest-test-groups section (0: no section)."""
 
 
-def render_markdown(study: Study, table_metrics: list[str], plot_metrics: list[str],
+def render_markdown(study: ReportTables, table_metrics: list[str], plot_metrics: list[str],
                     plots: dict[str, str]) -> str:
     """results.md: the title (saying when the target is a proxy), one table per part of the study."""
     lines = [f"# {study.title}", ""]

@@ -73,7 +73,7 @@ class AblationSummary:
     outputs: dict[str, str] = field(default_factory=dict)
 
 
-class Study:
+class StudyRunner:
     """One study folder: plans the cells, runs the missing ones, writes the outputs."""
 
     def __init__(self, config: AblationConfig, out: Path | str, origin: str, device: str = "auto",
@@ -338,8 +338,8 @@ class Study:
             return groups[self.groups[cells[0]]]
 
         title = "Domain-gap study" + (f" on the {target}" if self.config.is_proxy else " on real data")
-        study = study_report.Study(title=title, target=target, is_proxy=self.config.is_proxy,
-                                   hardest_groups=self.config.report.hardest_groups)
+        study = study_report.ReportTables(title=title, target=target, is_proxy=self.config.is_proxy,
+                                          hardest_groups=self.config.report.hardest_groups)
         study.sources = [group_of(cells) for cells in self.tables["sources"]]
         study.sources += list(study_report.group_rows(baseline_rows).values())
         study.scale = [group_of(cells) for cells in self.tables["scale"]]
