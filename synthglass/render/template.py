@@ -251,7 +251,8 @@ def bitmap_loader(images: dict):
 
     def bitmap(key):
         if key not in cache:
-            cache[key] = mi.Bitmap(np.ascontiguousarray(images[key], dtype=np.float32))
+            # Writable too: Mitsuba refuses read-only arrays (as Ray hands a job's plan to actors).
+            cache[key] = mi.Bitmap(np.require(images[key], dtype=np.float32, requirements=["C", "W"]))
         return cache[key]
 
     return bitmap
