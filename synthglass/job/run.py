@@ -58,10 +58,9 @@ class Shard:
         return range(self.index, n, self.count)
 
 
-# A worker process is replaced after this many samples, so that a long job's memory stays flat: a
-# worker grows by about 30 MiB per 100 samples, and each new one pays about 10 s of start-up (its
-# imports, template, kernels from the disk cache, the guide pass's recording, OIDN's set-up:
-# BENCHMARKS.md, "Where a sample's time goes").
+# A worker process is replaced after this many samples, so that a long job's memory stays flat (a
+# worker grows by about 30 MiB per 100 samples: BENCHMARKS.md, "Soak"), while its start-up (imports,
+# template, kernels from the disk cache, the guide pass's recording, OIDN's set-up) is paid rarely.
 SAMPLES_PER_WORKER = 200
 
 
