@@ -259,7 +259,7 @@ def run_job(job: RenderJob) -> int:
             print(f"resuming: {skipped} samples already in {job.out}, {len(todo)} to render", file=sys.stderr)
         start = time.perf_counter()
         try:
-            failed = _render_indices(job, variant, threads, todo, sha, manifest, failures_file)
+            failed = _render_indices(job, family, variant, threads, todo, sha, manifest, failures_file)
         except WorkersLost as lost:
             left = len(set(todo) - finished_indices(job.out))
             print(f"synthglass render: stopped: {lost}; {left} of {len(todo)} samples not rendered, the others "
@@ -277,14 +277,14 @@ def run_job(job: RenderJob) -> int:
     return 1 if failed else 0
 
 
-def _render_indices(job, variant, threads, todo, sha, manifest, failures_file) -> list[int]:
+def _render_indices(job, family, variant, threads, todo, sha, manifest, failures_file) -> list[int]:
     """Render `todo`, retrying each failure once; returns the indices that still failed."""
     from tqdm import tqdm
 
     out, seed, settings = str(job.out), job.seed, job.settings
     pending = list(todo)
     with tqdm(total=len(todo), unit="sample", disable=not job.progress or not todo, dynamic_ncols=True) as bar, \
-            _executor(job, variant, threads, len(todo)) as submit:
+            _executor(job, family, variant, threads, len(todo)) as submit:
         for attempt in (1, 2):
             retry = []
             for record in submit([(out, i, seed, settings, sha) for i in pending]):
@@ -320,8 +320,8 @@ class _executor:
     renders in this process (no start-up cost). With Ray, each worker is a Ray actor.
     """
 
-    def __init__(self, job: RenderJob, variant: str, threads: int, count: int):
-        self.job, self.variant, self.threads, self.count = job, variant, threads, count
+    def __init__(self, job: RenderJob, family, variant: str, threads: int, count: int):
+        self.job, self.family, self.variant, self.threads, self.count = job, family, variant, threads, count
         self.pool = self.in_process = None
         self.private = None  # the job's private temporary folder (the workers' template plan)
         self.started_ray = False
@@ -381,10 +381,9 @@ class _executor:
     def _plan(self):
         """The render template's plan for every worker of this job (worker.warmup_plan), made in
         this process, which has selected the job's variant."""
-        from synthglass import family_config
         from synthglass.job.worker import warmup_plan
 
-        return warmup_plan(family_config.load_family(self.job.scene_file), self.job.settings, self.warmup)
+        return warmup_plan(self.family, self.job.settings, self.warmup)
 
     def __exit__(self, *exc_info):
         if self.in_process is not None:
