@@ -63,7 +63,7 @@ from synthglass.typed_config import (
 )
 
 __all__ = [
-    "builder_sections", "config_from_dict", "config_to_dict", "documented_yaml", "families",
+    "builder_sections", "config_from_dict", "config_identity", "config_to_dict", "documented_yaml", "families",
     "family_with_changes", "field_docs", "load_family", "member_name", "mix_members", "write_derived_family",
     # Handed on from family_schema for the callers that load families and name their types.
     "COMMON_SECTIONS", "KNOBS", "REAL_FOV_X_DEG", "CameraConfig", "Choice", "Family", "FamilyConfig", "IntRange",
@@ -284,6 +284,21 @@ def config_to_dict(config: FamilyConfig) -> dict:
         if name in data and name not in builder_sections(config.builder):
             del data[name]
     return data
+
+
+def config_identity(config: FamilyConfig) -> dict:
+    """`config_to_dict` without the fields marked `added_later` that hold their defaults
+    (`identity.result_identity`, in every member of a mix): what a render run's hash and a study's
+    derived family are made of, so that runs and pools made before such a field existed keep their
+    identity. `config_from_dict` reads it back equal, the left-out fields at their defaults."""
+    from synthglass.identity import result_identity
+
+    data = config_to_dict(config)
+    if config.builder == "mix":
+        for entry, member in zip(data["mix"], config.mix):
+            entry["config"] = config_identity(member.config)
+        return data
+    return result_identity(type(config), data)
 
 
 def write_derived_family(folder: Path, stem: str, data: dict) -> Path:

@@ -59,7 +59,11 @@ class Range:
     lo: float
     hi: float
 
-    def sample(self, rng: np.random.Generator) -> float:
+    def sample(self, rng: np.random.Generator, size: int | None = None):
+        """One number (or an array of `size`), drawn as `rng.uniform(lo, hi[, size])`; nothing is
+        drawn when the range is fixed."""
+        if size is not None:
+            return np.full(size, self.lo) if self.lo == self.hi else rng.uniform(self.lo, self.hi, size)
         return self.lo if self.lo == self.hi else float(rng.uniform(self.lo, self.hi))
 
     def to_yaml(self):

@@ -85,7 +85,9 @@ class RenderJob:
 
 
 def run_config(job: RenderJob, family) -> dict:
-    """The resolved configuration saved as config.yaml; its hash identifies the run."""
+    """The resolved configuration saved as config.yaml; its hash identifies the run. The scene is
+    `family_config.config_identity`: fields added later are written only where they leave their
+    defaults, so that runs made before they existed can still be resumed."""
     from synthglass import family_config
     from synthglass.labels.compute import LABEL_RULE
     from synthglass.render.scene_spec import IMAGE_METHOD, INTEGRATOR
@@ -104,7 +106,7 @@ def run_config(job: RenderJob, family) -> dict:
             "save_scene": job.settings.save_scene,
             "denoise": job.settings.denoise,
         },
-        "scene": family_config.config_to_dict(family),
+        "scene": family_config.config_identity(family),
     }
 
 

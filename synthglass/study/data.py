@@ -38,7 +38,7 @@ class RenderFailed(UserError):
 
 def family_data(name_or_path: str, changes: dict | None = None, knob: str | None = None,
                 members: list[str] | None = None) -> dict:
-    """The resolved family (`config_to_dict`) of a family file or name, a mix restricted to
+    """The resolved family (`family_config.config_identity`) of a family file or name, a mix restricted to
     `members` (`family_config.mix_members`), with `changes` applied as overrides
     (`family_config.family_with_changes`) and `knob` switched off."""
     from synthglass import resources
@@ -52,7 +52,7 @@ def family_data(name_or_path: str, changes: dict | None = None, knob: str | None
                                                    f"{path} with the changes of proxy_target.changes")
     if knob is not None:
         family = family_config.with_knob_off(family, knob)
-    return family_config.config_to_dict(family)
+    return family_config.config_identity(family)
 
 
 def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSection) -> None:
