@@ -155,8 +155,8 @@ class Choice:
         return cls(tuple(pairs))
 
 
-def probability(default: float, doc: str):
-    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0)
+def probability(default: float, doc: str, **marks):
+    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0, **marks)
 
 
 # The real camera: 1280 px of 4.8 um behind a 6 mm lens, fx = 1250 px (CONVENTIONS.md).
@@ -372,6 +372,96 @@ class FurnitureConfig:
         "people-sized box", options=("table", "chair", "shelf", "cabinet", "person", "plant", "bench",
                                      "bin", "car", "crate"))
     near_glass_probability: float = probability(0.35, "an item is placed just in front of glass")
+    near_glass_gap_m: Range = setting(
+        Range(0.2, 1.0), "distance from the glass to an item in front of it, beyond the item's larger half "
+        "extent", 0.0, 20.0, added_later=True)
+    near_glass_yaw_deg: Range = setting(
+        Range(-180.0, 180.0), "heading of an item in front of glass", -180.0, 180.0, added_later=True)
+    wall_probability: float = probability(
+        0.3, "an item not in front of glass stands with its back to an edge of its floor, facing in, "
+        "else anywhere on it (shelves and cabinets always stand at an edge)", added_later=True)
+    free_headings_deg: tuple[float, ...] = setting(
+        (0.0, 90.0, 180.0, 270.0), "headings an item standing anywhere on its floor is turned to, one "
+        "drawn uniformly (0: square to the x and z walls)", added_later=True)
+    free_yaw_jitter_rad: Range = setting(
+        Range(-0.2, 0.2), "turn in radians added to such an item's heading", -math.pi, math.pi,
+        added_later=True)
+    table_width_m: Range = setting(Range(0.8, 2.0), "width of a table", 0.2, 10.0, added_later=True)
+    table_depth_m: Range = setting(Range(0.6, 1.0), "depth of a table", 0.2, 10.0, added_later=True)
+    table_height_m: Range = setting(Range(0.72, 0.76), "height of a table's top", 0.1, 3.0, added_later=True)
+    table_wood_probability: float = probability(0.6, "a table's top is wood, else plastic", added_later=True)
+    chair_width_m: Range = setting(Range(0.42, 0.5), "width and depth of a chair's seat", 0.1, 2.0,
+                                   added_later=True)
+    chair_seat_height_m: Range = setting(Range(0.43, 0.47), "height of a chair's seat", 0.1, 2.0,
+                                         added_later=True)
+    chair_back_height_m: Range = setting(Range(0.35, 0.5), "height of a chair's back above its seat",
+                                         0.01, 2.0, added_later=True)
+    shelf_width_m: Range = setting(Range(0.8, 1.6), "width of a bookcase", 0.1, 10.0, added_later=True)
+    shelf_depth_m: Range = setting(Range(0.3, 0.45), "depth of a bookcase", 0.1, 5.0, added_later=True)
+    shelf_height_m: Range = setting(
+        Range(1.2, 2.2), "height of a bookcase (clipped to 0.3 m below the lowest ceiling)", 0.3, 20.0,
+        added_later=True)
+    shelf_wood_probability: float = probability(0.5, "a bookcase is wood, else plastic", added_later=True)
+    shelf_books_per_board: IntRange = setting(
+        IntRange(0, 8), "books tried on one board of a bookcase (fewer when the board is full)", 0, 200,
+        added_later=True)
+    shelf_first_book_inset_m: Range = setting(
+        Range(0.0, 0.1), "gap between a bookcase's side and the first book on a board", 0.0, 5.0,
+        added_later=True)
+    shelf_book_gap_m: Range = setting(Range(0.0, 0.02), "gap between neighbouring books", 0.0, 1.0,
+                                      added_later=True)
+    book_width_m: Range = setting(Range(0.02, 0.06), "thickness of a book along its board", 0.005, 1.0,
+                                  added_later=True)
+    book_height_m: Range = setting(
+        Range(0.15, 0.3), "height of a book (a book taller than its compartment ends the board)",
+        0.01, 2.0, added_later=True)
+    book_depth_m: Range = setting(
+        Range(0.12, 0.25), "depth of a book (clipped to the bookcase's depth less 4 cm)", 0.01, 2.0,
+        added_later=True)
+    cabinet_width_m: Range = setting(Range(0.5, 1.2), "width of a cabinet", 0.1, 10.0, added_later=True)
+    cabinet_depth_m: Range = setting(Range(0.4, 0.6), "depth of a cabinet", 0.1, 10.0, added_later=True)
+    cabinet_height_m: Range = setting(
+        Range(0.7, 1.9), "height of a cabinet (clipped to 0.3 m below the lowest ceiling)", 0.1, 20.0,
+        added_later=True)
+    cabinet_plastic_probability: float = probability(0.6, "a cabinet is plastic, else wood", added_later=True)
+    person_height_m: Range = setting(Range(1.55, 1.9), "height of a person", 0.3, 3.0, added_later=True)
+    person_half_width_m: Range = setting(Range(0.2, 0.25), "half a person's width across the shoulders",
+                                         0.07, 1.0, added_later=True)
+    person_half_depth_m: Range = setting(Range(0.1, 0.14), "half a person's depth, chest to back",
+                                         0.04, 1.0, added_later=True)
+    person_skin_brightness: Range = setting(
+        Range(0.25, 1.0), "brightness of a person's skin tone, as a fraction of the lightest", 0.0, 1.0,
+        added_later=True)
+    plant_pot_width_m: Range = setting(Range(0.25, 0.45), "width of a plant's square pot", 0.05, 5.0,
+                                       added_later=True)
+    plant_pot_height_m: Range = setting(Range(0.25, 0.45), "height of a plant's pot", 0.05, 5.0,
+                                        added_later=True)
+    plant_crown_width_ratio: Range = setting(
+        Range(1.2, 1.8), "width of a plant's crown as a multiple of its pot's", 0.1, 20.0, added_later=True)
+    plant_crown_height_m: Range = setting(
+        Range(0.4, 1.2), "height of a plant's crown (clipped so that the plant ends 0.3 m below the lowest "
+        "ceiling)", 0.05, 20.0, added_later=True)
+    bench_width_m: Range = setting(Range(1.2, 2.0), "width of a bench", 0.3, 20.0, added_later=True)
+    bench_depth_m: Range = setting(Range(0.4, 0.6), "depth of a bench's seat", 0.1, 5.0, added_later=True)
+    bench_seat_height_m: Range = setting(Range(0.42, 0.48), "height of a bench's seat", 0.1, 2.0,
+                                         added_later=True)
+    bin_width_m: Range = setting(Range(0.35, 0.6), "side of a bin's square footprint", 0.05, 5.0,
+                                 added_later=True)
+    bin_height_m: Range = setting(Range(0.8, 1.1), "height of a bin", 0.05, 5.0, added_later=True)
+    car_width_m: Range = setting(Range(1.7, 1.9), "width of a car", 0.5, 5.0, added_later=True)
+    car_length_m: Range = setting(Range(3.8, 4.8), "length of a car", 2.1, 30.0, added_later=True)
+    car_body_height_m: Range = setting(
+        Range(0.8, 1.0), "height of the top of a car's body (its cabin sits on it)", 0.35, 5.0,
+        added_later=True)
+    car_paint_color: Range = setting(Range(0.02, 0.7), "each channel of a car's paint colour (linear RGB)",
+                                     0.0, 1.0, added_later=True)
+    crate_width_m: Range = setting(Range(0.35, 0.6), "width of a crate", 0.05, 5.0, added_later=True)
+    crate_depth_m: Range = setting(Range(0.25, 0.5), "depth of a crate", 0.05, 5.0, added_later=True)
+    crate_height_m: Range = setting(Range(1.4, 1.95), "height of a crate", 0.05, 5.0, added_later=True)
+
+    def __post_init__(self):
+        if not self.free_headings_deg:
+            raise ValueError("free_headings_deg = []: give at least one heading")
 
 
 @dataclass(frozen=True)

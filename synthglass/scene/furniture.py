@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.family_schema import FurnitureConfig, weighted_index
+from synthglass.family_schema import FurnitureConfig, Range, weighted_index
 from synthglass.scene.materials import Palette
 from synthglass.scene.room import GlassElement
 from synthglass.scene.sampling import CLEARANCE, Area, aabb_box, bernoulli, yaw_rotation
@@ -36,9 +36,9 @@ def _part(name: str, lo, hi, material: Material) -> _Part:
     return name, np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64), material
 
 
-def _table(rng, palette: Palette) -> list[_Part]:
-    w, d, h = rng.uniform(0.8, 2.0), rng.uniform(0.6, 1.0), rng.uniform(0.72, 0.76)
-    top_material = palette.wood if bernoulli(rng, 0.6) else palette.plastic[0]
+def _table(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
+    w, d, h = c.table_width_m.sample(rng), c.table_depth_m.sample(rng), c.table_height_m.sample(rng)
+    top_material = palette.wood if bernoulli(rng, c.table_wood_probability) else palette.plastic[0]
     return [_part("top", [-w / 2, h - 0.03, -d / 2], [w / 2, h, d / 2], top_material),
             *_legs(w / 2, d / 2, 0.06, 0.05, h - 0.03, palette.metal)]
 
@@ -53,22 +53,22 @@ def _legs(half_x: float, half_z: float, inset: float, thickness: float, top: flo
     return legs
 
 
-def _chair(rng, palette: Palette) -> list[_Part]:
-    w, seat = rng.uniform(0.42, 0.5), rng.uniform(0.43, 0.47)
-    back_top = seat + rng.uniform(0.35, 0.5)
+def _chair(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
+    w, seat = c.chair_width_m.sample(rng), c.chair_seat_height_m.sample(rng)
+    back_top = seat + c.chair_back_height_m.sample(rng)
     material = palette.plastic[int(rng.integers(len(palette.plastic)))]
     return [_part("seat", [-w / 2, seat - 0.04, -w / 2], [w / 2, seat, w / 2], material),
             _part("back", [-w / 2, seat, -w / 2], [w / 2, back_top, -w / 2 + 0.04], material),
             *_legs(w / 2, w / 2, 0.03, 0.03, seat - 0.04, palette.metal)]
 
 
-def _shelf(rng, palette: Palette, max_height: float) -> list[_Part]:
+def _shelf(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
     """A bookcase: sides, top, back, boards, and books standing on the boards."""
-    w, d = rng.uniform(0.8, 1.6), rng.uniform(0.3, 0.45)
-    h = min(rng.uniform(1.2, 2.2), max_height)
+    w, d = c.shelf_width_m.sample(rng), c.shelf_depth_m.sample(rng)
+    h = min(c.shelf_height_m.sample(rng), max_height)
     t = 0.02
     x0, x1, z0, z1 = -w / 2, w / 2, -d / 2, d / 2
-    body = palette.wood if bernoulli(rng, 0.5) else palette.plastic[1]
+    body = palette.wood if bernoulli(rng, c.shelf_wood_probability) else palette.plastic[1]
     parts = [_part("side0", [x0, CLEARANCE, z0], [x0 + t, h - t, z1], body),
              _part("side1", [x1 - t, CLEARANCE, z0], [x1, h - t, z1], body),
              _part("top", [x0, h - t, z0], [x1, h, z1], body),
@@ -78,34 +78,35 @@ def _shelf(rng, palette: Palette, max_height: float) -> list[_Part]:
     for level in range(levels):
         y = CLEARANCE + level * spacing
         parts.append(_part(f"board{level}", [x0 + t, y, z0 + 0.01], [x1 - t, y + t, z1], body))
-        x = x0 + t + rng.uniform(0.0, 0.1)
-        for book in range(int(rng.integers(0, 9))):
-            bw, bh = rng.uniform(0.02, 0.06), rng.uniform(0.15, 0.3)
-            bd = rng.uniform(0.12, min(0.25, d - 0.04))
+        x = x0 + t + c.shelf_first_book_inset_m.sample(rng)
+        for book in range(c.shelf_books_per_board.sample(rng)):
+            bw, bh = c.book_width_m.sample(rng), c.book_height_m.sample(rng)
+            bd = min(c.book_depth_m.sample(rng), d - 0.04)
             if x + bw > x1 - t - 0.01 or t + bh > spacing - 0.01:
                 break
             color = palette.fabric[int(rng.integers(len(palette.fabric)))]
             lo, hi = [x, y + t, z0 + 0.02], [x + bw, y + t + bh, z0 + 0.02 + bd]
             parts.append(_part(f"book{level}_{book}", lo, hi, color))
-            x += bw + rng.uniform(0.0, 0.02)
+            x += bw + c.shelf_book_gap_m.sample(rng)
     return parts
 
 
-def _cabinet(rng, palette: Palette, max_height: float) -> list[_Part]:
-    w, d, h = rng.uniform(0.5, 1.2), rng.uniform(0.4, 0.6), min(rng.uniform(0.7, 1.9), max_height)
+def _cabinet(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
+    w, d = c.cabinet_width_m.sample(rng), c.cabinet_depth_m.sample(rng)
+    h = min(c.cabinet_height_m.sample(rng), max_height)
     plastic = palette.plastic[int(rng.integers(len(palette.plastic)))]
-    material = plastic if bernoulli(rng, 0.6) else palette.wood
+    material = plastic if bernoulli(rng, c.cabinet_plastic_probability) else palette.wood
     return [_part("body", [-w / 2, CLEARANCE, -d / 2], [w / 2, h, d / 2], material)]
 
 
-def _person(rng, palette: Palette) -> list[_Part]:
+def _person(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
     """A standing person: two legs, a torso and a head."""
-    height = rng.uniform(1.55, 1.9)
+    height = c.person_height_m.sample(rng)
     legs, torso = 0.47 * height, 0.35 * height
-    half_w, half_d = rng.uniform(0.2, 0.25), rng.uniform(0.1, 0.14)
+    half_w, half_d = c.person_half_width_m.sample(rng), c.person_half_depth_m.sample(rng)
     trousers, shirt = (palette.fabric[int(i)] for i in rng.integers(len(palette.fabric), size=2))
-    skin_tone = np.array([0.6, 0.38, 0.28]) * rng.uniform(0.25, 1.0)
-    skin = palette.fabric[0] if palette.neutral else Material(base_color=tuple(float(c) for c in skin_tone),
+    skin_tone = np.array([0.6, 0.38, 0.28]) * c.person_skin_brightness.sample(rng)
+    skin = palette.fabric[0] if palette.neutral else Material(base_color=tuple(float(v) for v in skin_tone),
                                                                name="skin")
     leg_z = (-half_d + 0.03, half_d - 0.03)
     return [_part("leg0", [-half_w + 0.04, CLEARANCE, leg_z[0]], [-0.02, legs, leg_z[1]], trousers),
@@ -114,16 +115,17 @@ def _person(rng, palette: Palette) -> list[_Part]:
             _part("head", [-0.09, legs + torso, -0.1], [0.09, height, 0.1], skin)]
 
 
-def _plant(rng, palette: Palette, max_height: float) -> list[_Part]:
-    pot, pot_h = rng.uniform(0.25, 0.45), rng.uniform(0.25, 0.45)
-    crown, crown_h = pot * rng.uniform(1.2, 1.8), min(rng.uniform(0.4, 1.2), max_height - pot_h)
+def _plant(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
+    pot, pot_h = c.plant_pot_width_m.sample(rng), c.plant_pot_height_m.sample(rng)
+    crown = pot * c.plant_crown_width_ratio.sample(rng)
+    crown_h = min(c.plant_crown_height_m.sample(rng), max_height - pot_h)
     top = pot_h + crown_h
     return [_part("pot", [-pot / 2, CLEARANCE, -pot / 2], [pot / 2, pot_h, pot / 2], palette.plastic[2]),
             _part("crown", [-crown / 2, pot_h, -crown / 2], [crown / 2, top, crown / 2], palette.foliage)]
 
 
-def _bench(rng, palette: Palette) -> list[_Part]:
-    w, d, seat = rng.uniform(1.2, 2.0), rng.uniform(0.4, 0.6), rng.uniform(0.42, 0.48)
+def _bench(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
+    w, d, seat = c.bench_width_m.sample(rng), c.bench_depth_m.sample(rng), c.bench_seat_height_m.sample(rng)
     parts = [_part("seat", [-w / 2, seat - 0.05, -d / 2], [w / 2, seat, d / 2], palette.wood),
              _part("back", [-w / 2, seat + 0.1, -d / 2], [w / 2, seat + 0.45, -d / 2 + 0.05], palette.wood)]
     for i, x in enumerate((-w / 2 + 0.1, w / 2 - 0.14)):
@@ -132,16 +134,16 @@ def _bench(rng, palette: Palette) -> list[_Part]:
     return parts
 
 
-def _bin(rng, palette: Palette) -> list[_Part]:
-    side, h = rng.uniform(0.35, 0.6), rng.uniform(0.8, 1.1)
+def _bin(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
+    side, h = c.bin_width_m.sample(rng), c.bin_height_m.sample(rng)
     material = palette.plastic[int(rng.integers(len(palette.plastic)))]
     return [_part("body", [-side / 2, CLEARANCE, -side / 2], [side / 2, h, side / 2], material)]
 
 
-def _car(rng, palette: Palette) -> list[_Part]:
+def _car(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
     """A parked car: body, cabin (dark windows) and four wheels; length along local z."""
-    w, length, body_h = rng.uniform(1.7, 1.9), rng.uniform(3.8, 4.8), rng.uniform(0.8, 1.0)
-    paint = Material(base_color=tuple(float(c) for c in rng.uniform(0.02, 0.7, 3)), kind="plastic",
+    w, length, body_h = c.car_width_m.sample(rng), c.car_length_m.sample(rng), c.car_body_height_m.sample(rng)
+    paint = Material(base_color=tuple(float(v) for v in c.car_paint_color.sample(rng, 3)), kind="plastic",
                      roughness=0.15, name="car_paint")
     tyre = Material(base_color=(0.02, 0.02, 0.02), name="tyre")
     cabin = Material(base_color=(0.03, 0.035, 0.04), kind="plastic", roughness=0.05, name="car_windows")
@@ -156,9 +158,9 @@ def _car(rng, palette: Palette) -> list[_Part]:
     return parts
 
 
-def _crate(rng, palette: Palette) -> list[_Part]:
+def _crate(c: FurnitureConfig, rng, palette: Palette, max_height: float) -> list[_Part]:
     """A people-sized box (a stand-in for a person, a sign or a stack of goods)."""
-    w, d, h = rng.uniform(0.35, 0.6), rng.uniform(0.25, 0.5), rng.uniform(1.4, 1.95)
+    w, d, h = c.crate_width_m.sample(rng), c.crate_depth_m.sample(rng), c.crate_height_m.sample(rng)
     material = palette.fabric[int(rng.integers(len(palette.fabric)))]
     return [_part("body", [-w / 2, CLEARANCE, -d / 2], [w / 2, h, d / 2], material)]
 
@@ -167,22 +169,12 @@ INDOOR_ONLY = ("shelf", "cabinet")
 ROADWAY_ONLY = ("car",)
 
 
-def _make_parts(kind: str, rng, palette: Palette, room_height: float) -> list[_Part]:
-    max_height = room_height - 0.3
-    simple = {"bench": _bench, "bin": _bin, "car": _car, "crate": _crate}
-    if kind in simple:
-        return simple[kind](rng, palette)
-    if kind == "table":
-        return _table(rng, palette)
-    if kind == "chair":
-        return _chair(rng, palette)
-    if kind == "shelf":
-        return _shelf(rng, palette, max_height)
-    if kind == "cabinet":
-        return _cabinet(rng, palette, max_height)
-    if kind == "person":
-        return _person(rng, palette)
-    return _plant(rng, palette, max_height)
+_BUILDERS = {"table": _table, "chair": _chair, "shelf": _shelf, "cabinet": _cabinet, "person": _person,
+             "plant": _plant, "bench": _bench, "bin": _bin, "car": _car, "crate": _crate}
+
+
+def _make_parts(config: FurnitureConfig, kind: str, rng, palette: Palette, room_height: float) -> list[_Part]:
+    return _BUILDERS[kind](config, rng, palette, room_height - 0.3)
 
 
 def _footprint(box: Box) -> np.ndarray:
@@ -243,8 +235,12 @@ def _edges(area: Area):
             (np.array([x0, y, z1]), np.array([0, 0, -1.0]), np.array([1.0, 0, 0]), z1 - z0)]
 
 
-def _item_pose(rng, mode: str, half: np.ndarray, areas: list[Area], elements: list[GlassElement]
-               ) -> tuple[np.ndarray, float, Area] | None:
+def _radians(degrees: Range) -> Range:
+    return Range(degrees.lo / 180 * np.pi, degrees.hi / 180 * np.pi)
+
+
+def _item_pose(config: FurnitureConfig, rng, mode: str, half: np.ndarray, areas: list[Area],
+               elements: list[GlassElement]) -> tuple[np.ndarray, float, Area] | None:
     """(x, z) of the item's local origin, its yaw and its area for a placement mode (None: no spot)."""
     if mode == "glass":  # just in front of some vertical glass, on a side the camera may view it from
         upright = [e for e in elements if abs(e.wall.up[1]) > 0.99]
@@ -253,12 +249,12 @@ def _item_pose(rng, mode: str, half: np.ndarray, areas: list[Area], elements: li
         element = upright[int(rng.integers(len(upright)))]
         side = element.sides[int(rng.integers(len(element.sides)))]
         s0, s1 = element.glass[:2]
-        gap = max(half[0], half[2]) + rng.uniform(0.2, 1.0)
+        gap = max(half[0], half[2]) + config.near_glass_gap_m.sample(rng)
         position = element.wall.point(rng.uniform(s0, s1), 0.0, side * gap)
         here = [a for a in areas if a.contains_xz(position) and abs(a.floor_y - element.floor_y) < 0.5]
         if not here:
             return None
-        return position[[0, 2]], float(rng.uniform(-np.pi, np.pi)), here[0]
+        return position[[0, 2]], float(_radians(config.near_glass_yaw_deg).sample(rng)), here[0]
     sizes = np.array([area.size for area in areas])
     area = areas[weighted_index(rng, sizes)]
     if mode == "wall":  # back against an edge of the area, facing into it
@@ -267,7 +263,8 @@ def _item_pose(rng, mode: str, half: np.ndarray, areas: list[Area], elements: li
             return None
         position = start + rng.uniform(half[0], length - half[0]) * along + (half[2] + 0.01) * inward
         return position[[0, 2]], float(np.arctan2(inward[0], inward[2])), area
-    yaw = float(rng.choice([0, 0.5, 1, 1.5]) * np.pi + rng.uniform(-0.2, 0.2))  # mostly square to the walls
+    heading = rng.choice(np.asarray(config.free_headings_deg) / 180) * np.pi
+    yaw = float(heading + config.free_yaw_jitter_rad.sample(rng))
     return np.array([rng.uniform(area.x0, area.x1), rng.uniform(area.z0, area.z1)]), yaw, area
 
 
@@ -285,7 +282,7 @@ def place_furniture(config: FurnitureConfig, rng: np.random.Generator, palette: 
                    and not (kind in INDOOR_ONLY and a.outdoor)]
         if not allowed:
             continue
-        parts = _make_parts(kind, rng, palette, min(a.ceiling_y - a.floor_y for a in allowed))
+        parts = _make_parts(config, kind, rng, palette, min(a.ceiling_y - a.floor_y for a in allowed))
         lo = np.min([p[1] for p in parts], axis=0)
         hi = np.max([p[2] for p in parts], axis=0)
         # Centre the item so that its footprint is symmetric about the local origin.
@@ -294,9 +291,10 @@ def place_furniture(config: FurnitureConfig, rng: np.random.Generator, palette: 
         if bernoulli(rng, config.near_glass_probability):
             mode = "glass"
         else:
-            mode = "wall" if kind in ("shelf", "cabinet") or bernoulli(rng, 0.3) else "free"
+            at_wall = kind in ("shelf", "cabinet") or bernoulli(rng, config.wall_probability)
+            mode = "wall" if at_wall else "free"
         for _ in range(8):
-            pose = _item_pose(rng, mode, half, allowed, elements)
+            pose = _item_pose(config, rng, mode, half, allowed, elements)
             if pose is None:
                 continue
             xz, yaw, area = pose

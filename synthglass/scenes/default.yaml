@@ -220,6 +220,100 @@ furniture:
   kinds: {table: 0.25, chair: 0.1, shelf: 0.15, cabinet: 0.2, person: 0.15, plant: 0.15}
   # an item is placed just in front of glass (probability in [0, 1])
   near_glass_probability: 0.35
+  # distance from the glass to an item in front of it, beyond the item's larger half extent
+  near_glass_gap_m: [0.2, 1.0]
+  # heading of an item in front of glass
+  near_glass_yaw_deg: [-180.0, 180.0]
+  # an item not in front of glass stands with its back to an edge of its floor, facing in, else
+  # anywhere on it (shelves and cabinets always stand at an edge) (probability in [0, 1])
+  wall_probability: 0.3
+  # headings an item standing anywhere on its floor is turned to, one drawn uniformly (0: square to
+  # the x and z walls)
+  free_headings_deg: [0.0, 90.0, 180.0, 270.0]
+  # turn in radians added to such an item's heading
+  free_yaw_jitter_rad: [-0.2, 0.2]
+  # width of a table
+  table_width_m: [0.8, 2.0]
+  # depth of a table
+  table_depth_m: [0.6, 1.0]
+  # height of a table's top
+  table_height_m: [0.72, 0.76]
+  # a table's top is wood, else plastic (probability in [0, 1])
+  table_wood_probability: 0.6
+  # width and depth of a chair's seat
+  chair_width_m: [0.42, 0.5]
+  # height of a chair's seat
+  chair_seat_height_m: [0.43, 0.47]
+  # height of a chair's back above its seat
+  chair_back_height_m: [0.35, 0.5]
+  # width of a bookcase
+  shelf_width_m: [0.8, 1.6]
+  # depth of a bookcase
+  shelf_depth_m: [0.3, 0.45]
+  # height of a bookcase (clipped to 0.3 m below the lowest ceiling)
+  shelf_height_m: [1.2, 2.2]
+  # a bookcase is wood, else plastic (probability in [0, 1])
+  shelf_wood_probability: 0.5
+  # books tried on one board of a bookcase (fewer when the board is full)
+  shelf_books_per_board: [0, 8]
+  # gap between a bookcase's side and the first book on a board
+  shelf_first_book_inset_m: [0.0, 0.1]
+  # gap between neighbouring books
+  shelf_book_gap_m: [0.0, 0.02]
+  # thickness of a book along its board
+  book_width_m: [0.02, 0.06]
+  # height of a book (a book taller than its compartment ends the board)
+  book_height_m: [0.15, 0.3]
+  # depth of a book (clipped to the bookcase's depth less 4 cm)
+  book_depth_m: [0.12, 0.25]
+  # width of a cabinet
+  cabinet_width_m: [0.5, 1.2]
+  # depth of a cabinet
+  cabinet_depth_m: [0.4, 0.6]
+  # height of a cabinet (clipped to 0.3 m below the lowest ceiling)
+  cabinet_height_m: [0.7, 1.9]
+  # a cabinet is plastic, else wood (probability in [0, 1])
+  cabinet_plastic_probability: 0.6
+  # height of a person
+  person_height_m: [1.55, 1.9]
+  # half a person's width across the shoulders
+  person_half_width_m: [0.2, 0.25]
+  # half a person's depth, chest to back
+  person_half_depth_m: [0.1, 0.14]
+  # brightness of a person's skin tone, as a fraction of the lightest
+  person_skin_brightness: [0.25, 1.0]
+  # width of a plant's square pot
+  plant_pot_width_m: [0.25, 0.45]
+  # height of a plant's pot
+  plant_pot_height_m: [0.25, 0.45]
+  # width of a plant's crown as a multiple of its pot's
+  plant_crown_width_ratio: [1.2, 1.8]
+  # height of a plant's crown (clipped so that the plant ends 0.3 m below the lowest ceiling)
+  plant_crown_height_m: [0.4, 1.2]
+  # width of a bench
+  bench_width_m: [1.2, 2.0]
+  # depth of a bench's seat
+  bench_depth_m: [0.4, 0.6]
+  # height of a bench's seat
+  bench_seat_height_m: [0.42, 0.48]
+  # side of a bin's square footprint
+  bin_width_m: [0.35, 0.6]
+  # height of a bin
+  bin_height_m: [0.8, 1.1]
+  # width of a car
+  car_width_m: [1.7, 1.9]
+  # length of a car
+  car_length_m: [3.8, 4.8]
+  # height of the top of a car's body (its cabin sits on it)
+  car_body_height_m: [0.8, 1.0]
+  # each channel of a car's paint colour (linear RGB)
+  car_paint_color: [0.02, 0.7]
+  # width of a crate
+  crate_width_m: [0.35, 0.6]
+  # depth of a crate
+  crate_depth_m: [0.25, 0.5]
+  # height of a crate
+  crate_height_m: [1.4, 1.95]
 
 # scenery behind outer glass
 exterior:
