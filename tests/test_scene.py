@@ -10,7 +10,7 @@ import pytest
 
 from synthglass import geometry
 from synthglass.errors import UserError
-from synthglass.family_config import Range, load_family
+from synthglass.family_config import Range, config_identity, load_family
 from synthglass.scene import (
     AreaLight,
     Box,
@@ -386,6 +386,30 @@ def test_furniture_stays_in_the_room_and_out_of_the_glass(scenes):
                 local = (points - box.center) @ box.rotation
                 inside = np.all(np.abs(local) < box.half_extents - 1e-7, axis=1)
                 assert not inside.any(), f"pane {pane.id} passes through a box"
+
+
+def test_configured_furniture_ranges_reach_the_scene():
+    changes = ["furniture.kinds=table", "furniture.count=6", "furniture.table_width_m=1.37",
+               "furniture.table_height_m=[0.9, 0.9]"]
+    config = load_family(DEFAULT, changes)
+    tops = [s.shape for index in range(4) for s in build_scene(config, scene_rng(3, index)).surfaces
+            if s.category == "furniture" and s.name.endswith("_top")]
+    assert len(tops) >= 4
+    assert all(top.half_extents[0] == pytest.approx(1.37 / 2) for top in tops)
+    assert all(top.center[1] + top.half_extents[1] == pytest.approx(0.9) for top in tops)
+    # Fields added later count in a run's identity only where they differ from their defaults.
+    assert "table_width_m" in config_identity(config)["furniture"]
+    assert "table_width_m" not in config_identity(load_family(DEFAULT))["furniture"]
+
+
+@pytest.mark.parametrize("change, key", [("furniture.table_width_m=[0.1, 1.0]", "furniture.table_width_m"),
+                                         ("furniture.wall_probability=1.5", "furniture.wall_probability"),
+                                         ("furniture.free_headings_deg=[]", "free_headings_deg")])
+def test_furniture_fields_out_of_bounds_are_one_line_errors(change, key):
+    with pytest.raises(UserError) as caught:
+        load_family(DEFAULT, [change])
+    message = str(caught.value)
+    assert key in message and "\n" not in message
 
 
 def test_scene_info_is_plain_json(scenes):
