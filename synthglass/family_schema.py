@@ -29,9 +29,9 @@ from synthglass.errors import UserError
 from synthglass.typed_config import ConfigError, check_bounds, number, section, setting, show
 
 __all__ = [
-    "COMMON_SECTIONS", "CameraConfig", "Choice", "ExteriorConfig", "Family", "FamilyConfig", "FurnitureConfig",
-    "IntRange", "KNOBS", "LightingConfig", "MaterialsConfig", "MixMember", "PanesConfig", "REAL_ASPECT",
-    "REAL_FOV_X_DEG", "RandomizeConfig", "Range", "RoomConfig", "SensorConfig", "fixed_camera", "probability",
+    "COMMON_SECTIONS", "CameraConfig", "Choice", "Colors", "ExteriorConfig", "Family", "FamilyConfig",
+    "FurnitureConfig", "IntRange", "KNOBS", "LightingConfig", "MaterialsConfig", "MixMember", "PanesConfig",
+    "REAL_ASPECT", "REAL_FOV_X_DEG", "RandomizeConfig", "Range", "RoomConfig", "SensorConfig", "fixed_camera", "probability",
     "weighted_index", "with_knob_off",
 ]
 
@@ -155,8 +155,36 @@ class Choice:
         return cls(tuple(pairs))
 
 
-def probability(default: float, doc: str):
-    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0)
+@dataclass(frozen=True)
+class Colors:
+    """Linear RGB colours, one picked uniformly per scene."""
+
+    values: tuple[tuple[float, float, float], ...]
+
+    def sample(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        """One colour, drawn as `rng.choice(values)` draws (one `rng.integers`); nothing is drawn
+        when there is one."""
+        return self.values[0] if len(self.values) == 1 else self.values[int(rng.integers(len(self.values)))]
+
+    def to_yaml(self) -> list:
+        return [list(color) for color in self.values]
+
+    @classmethod
+    def from_config(cls, key: str, value, metadata) -> "Colors":
+        """A list of `[r, g, b]` colours (or one colour), each channel in [0, 1]."""
+        if isinstance(value, (list, tuple)) and len(value) == 3 and not any(
+                isinstance(item, (list, tuple)) for item in value):
+            value = [value]
+        if not isinstance(value, (list, tuple)) or not value or not all(
+                isinstance(color, (list, tuple)) and len(color) == 3 for color in value):
+            raise ConfigError(key, f"{key} = {show(value)}: expected a list of [r, g, b] colours")
+        colors = tuple(tuple(number(key, channel, integer=False) for channel in color) for color in value)
+        check_bounds(key, value, [channel for color in colors for channel in color], 0.0, 1.0)
+        return cls(colors)
+
+
+def probability(default: float, doc: str, *, added_later: bool = False):
+    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0, added_later=added_later)
 
 
 # The real camera: 1280 px of 4.8 um behind a 6 mm lens, fx = 1250 px (CONVENTIONS.md).
@@ -342,6 +370,17 @@ class LightingConfig:
     exposure_key: float = setting(
         0.18, "linear value the log-average image radiance is exposed to (scene.exposure_ev)", 0.01, 1.0)
     exposure_jitter_ev: Range = setting(Range(-0.5, 0.5), "random stops added to the exposure", -10.0, 10.0)
+    day_zenith_brightness: Range = setting(
+        Range(0.5, 1.0), "brightness of the day sky's blue zenith (its white horizon: 1)", 0.0, 4.0,
+        added_later=True)
+    cloud_cover: Range = setting(
+        Range(0.0, 1.0), "how much of the day sky's cloud pattern shows as cloud (0: none)", 0.0, 1.0,
+        added_later=True)
+    sun_turn_rad: Range = setting(
+        Range(-0.9, 0.9), "turn of the sun's azimuth away from straight in through the element it "
+        "shines through, in radians", -math.pi / 2, math.pi / 2, added_later=True)
+    sun_color_temperature_k: Range = setting(
+        Range(4500.0, 6000.0), "colour temperature of the sun", 1500.0, 12000.0, added_later=True)
 
 
 @dataclass(frozen=True)
@@ -358,6 +397,46 @@ class MaterialsConfig:
                           "frame finish: colour = a random painted colour",
                           options=("aluminium", "white", "black", "wood", "bronze", "grey", "colour"))
     wall_albedo: Range = setting(Range(0.45, 0.85), "brightness of walls and ceiling", 0.0, 1.0)
+    wall_shade: Range = setting(
+        Range(0.9, 1.0), "brightness of the wall colour as a fraction of wall_albedo", 0.0, 1.5,
+        added_later=True)
+    wall_chroma: float = setting(
+        0.08, "how far each channel of the wall colour departs from its brightness (a fraction, "
+        "drawn per channel in [-chroma, chroma]; the same for the other *_chroma)", 0.0, 1.0,
+        added_later=True)
+    frame_paint_brightness: Range = setting(
+        Range(0.08, 0.6), "brightness of painted frames (frames: colour)", 0.0, 1.0, added_later=True)
+    frame_paint_chroma: float = setting(0.8, "chroma of painted frames", 0.0, 1.0, added_later=True)
+    fabric_brightness: Range = setting(
+        Range(0.05, 0.6), "brightness of the fabric colours (seats, clothes, awnings)", 0.0, 1.0,
+        added_later=True)
+    fabric_chroma: float = setting(0.6, "chroma of the fabric colours", 0.0, 1.0, added_later=True)
+    plastic_brightness: Range = setting(
+        Range(0.1, 0.8), "brightness of the plastic colours (furniture, bins, plant pots)", 0.0, 1.0,
+        added_later=True)
+    plastic_chroma: float = setting(0.4, "chroma of the plastic colours", 0.0, 1.0, added_later=True)
+    decal_brightness: Range = setting(
+        Range(0.02, 0.9), "brightness of the sticker colours", 0.0, 1.0, added_later=True)
+    decal_chroma: float = setting(0.7, "chroma of the sticker colours", 0.0, 1.0, added_later=True)
+    wood_jitter: float = setting(
+        0.3, "how far each channel of a wood texture's colour departs from its brown (a fraction, "
+        "drawn per channel; the same for the other *_jitter)", 0.0, 1.0, added_later=True)
+    tile_colors: Colors = setting(
+        Colors(((0.75, 0.75, 0.75), (0.5, 0.5, 0.5), (0.3, 0.3, 0.3))),
+        "colours of floor tiles and paving, one picked per texture", added_later=True)
+    tile_jitter: float = setting(0.15, "colour jitter of tiles and paving", 0.0, 1.0, added_later=True)
+    brick_jitter: float = setting(0.25, "colour jitter of bricks", 0.0, 1.0, added_later=True)
+    carpet_colors: Colors = setting(
+        Colors(((0.12, 0.14, 0.2), (0.25, 0.22, 0.2), (0.2, 0.08, 0.07))),
+        "colours of carpet, one picked per texture", added_later=True)
+    carpet_jitter: float = setting(0.3, "colour jitter of carpet", 0.0, 1.0, added_later=True)
+    concrete_grey: Range = setting(Range(0.25, 0.5), "brightness of concrete", 0.0, 1.0, added_later=True)
+    facade_colors: Colors = setting(
+        Colors(((0.55, 0.52, 0.47), (0.3, 0.3, 0.32), (0.45, 0.3, 0.22))),
+        "wall colours of the facades of buildings outside, one picked per texture", added_later=True)
+    facade_jitter: float = setting(0.2, "colour jitter of a facade's wall", 0.0, 1.0, added_later=True)
+    facade_window_jitter: float = setting(
+        0.3, "colour jitter of a facade's windows", 0.0, 1.0, added_later=True)
 
 
 @dataclass(frozen=True)
@@ -389,6 +468,34 @@ class ExteriorConfig:
     trees: IntRange = setting(IntRange(0, 0), "trees (a trunk and a crown of boxes) outside", 0, 200)
     tree_distance_m: Range = setting(Range(4.0, 30.0), "distance of a tree from the building", 1.0, 5000.0)
     tree_height_m: Range = setting(Range(4.0, 12.0), "tree height", 1.0, 100.0)
+    building_width_m: Range = setting(
+        Range(8.0, 30.0), "width of a building's face towards the site", 1.0, 1000.0, added_later=True)
+    building_depth_m: Range = setting(
+        Range(8.0, 20.0), "depth of a building away from the site", 1.0, 1000.0, added_later=True)
+    building_turn_rad: Range = setting(
+        Range(-0.3, 0.3), "turn of a building away from facing the site, in radians", -math.pi, math.pi,
+        added_later=True)
+    tree_trunk_width_m: Range = setting(
+        Range(0.2, 0.5), "side of a tree's square trunk", 0.02, 5.0, added_later=True)
+    tree_trunk_fraction: Range = setting(
+        Range(0.35, 0.55), "height of a tree's trunk as a fraction of the tree's height", 0.05, 0.95,
+        added_later=True)
+    tree_crown_width_fraction: Range = setting(
+        Range(0.5, 0.9), "width of a tree's crown as a fraction of the crown's height", 0.05, 5.0,
+        added_later=True)
+    street_lamp_spacing_m: Range = setting(
+        Range(12.0, 20.0), "distance between lamp posts along a street (builders with a street: "
+        "shopfront; the same for the other street_* and opposite_*)", 2.0, 1000.0, added_later=True)
+    street_lamp_height_m: Range = setting(Range(4.5, 6.5), "height of a lamp post", 1.0, 50.0,
+                                          added_later=True)
+    street_tree_height_m: Range = setting(
+        Range(4.0, 8.0), "height of a tree along the kerb (how many: trees)", 1.0, 100.0, added_later=True)
+    opposite_building_width_m: Range = setting(
+        Range(6.0, 15.0), "width of a building across the street", 1.0, 1000.0, added_later=True)
+    opposite_building_height_m: Range = setting(
+        Range(8.0, 25.0), "height of a building across the street", 1.0, 1000.0, added_later=True)
+    opposite_building_depth_m: Range = setting(
+        Range(8.0, 14.0), "depth of a building across the street", 1.0, 1000.0, added_later=True)
 
 
 @dataclass(frozen=True)
@@ -400,8 +507,9 @@ class RandomizeConfig:
         True, "random materials and procedural textures (false: plain grey diffuse surfaces by role, "
         "materials.NEUTRAL_GREYS)")
     lighting: bool = setting(
-        True, "random lighting and exposure (false: day, a clear sky of radiance 1, the sun at 45 deg "
-        "elevation from a fixed azimuth, lamps of 4000 K on, exposure metered without jitter)")
+        True, "random lighting and exposure (false: day, a clear sky of radiance 1, the sun of 5500 K at "
+        "45 deg elevation from a fixed azimuth, lamps of 4000 K on in every lamp area (each upper-storey "
+        "room of a shopfront has one), exposure metered without jitter)")
     exterior: bool = setting(
         True, "scenery outside (false: no ground, buildings, trees or street furniture beyond the "
         "site itself, and a constant sky)")

@@ -13,15 +13,15 @@ from synthglass.scene.types import Box, Material, Rect, Surface
 _GROUND_HALF_SIZE = 400.0
 
 
-def tree(rng: np.random.Generator, base: np.ndarray, height: float, foliage: Material, bark: Material,
-         name: str) -> list[Surface]:
+def tree(config: ExteriorConfig, rng: np.random.Generator, base: np.ndarray, height: float,
+         foliage: Material, bark: Material, name: str) -> list[Surface]:
     """A tree of boxes standing at `base` (its ground point): a trunk and one or two crowns."""
-    trunk_half = rng.uniform(0.1, 0.25)
-    trunk_top = height * rng.uniform(0.35, 0.55)
+    trunk_half = config.tree_trunk_width_m.sample(rng) / 2
+    trunk_top = height * config.tree_trunk_fraction.sample(rng)
     surfaces = [Surface(f"{name}_trunk", Box(base + [0.0, CLEARANCE + trunk_top / 2, 0.0], np.eye(3),
                                              [trunk_half, trunk_top / 2, trunk_half]), bark, "exterior")]
     crown = height - trunk_top
-    width = crown * rng.uniform(0.5, 0.9)
+    width = crown * config.tree_crown_width_fraction.sample(rng)
     lower = Box(base + [0.0, trunk_top + crown * 0.3, 0.0], yaw_rotation(rng.uniform(0, np.pi)),
                 [width / 2, crown * 0.3, width / 2])
     upper = Box(base + [0.0, trunk_top + crown * 0.78, 0.0], yaw_rotation(rng.uniform(0, np.pi)),
@@ -51,11 +51,12 @@ def build_exterior(config: ExteriorConfig, rng: np.random.Generator, palette: Pa
     placed += list(keepouts)
     for number in range(config.buildings.sample(rng)):
         half_height = config.building_height_m.sample(rng) / 2
-        half = np.array([rng.uniform(4.0, 15.0), half_height, rng.uniform(4.0, 10.0)])
+        half = np.array([config.building_width_m.sample(rng) / 2, half_height,
+                         config.building_depth_m.sample(rng) / 2])
         angle = rng.uniform(-np.pi, np.pi)
         distance = radius + config.building_distance_m.sample(rng) + half[2]
         direction = np.array([np.sin(angle), 0.0, np.cos(angle)])
-        yaw = angle + np.pi + rng.uniform(-0.3, 0.3)  # its local +z (front) faces the site
+        yaw = angle + np.pi + config.building_turn_rad.sample(rng)  # its local +z (front) faces the site
         box = Box(center + distance * direction + [0.0, ground_y + CLEARANCE + half[1], 0.0],
                   yaw_rotation(yaw), half)
         if any(boxes_overlap(box, other) for other in placed):
@@ -72,5 +73,5 @@ def build_exterior(config: ExteriorConfig, rng: np.random.Generator, palette: Pa
         if any(boxes_overlap(bounds, other) for other in placed):
             continue
         placed.append(bounds)
-        surfaces += tree(rng, base, height, palette.foliage, palette.wood, f"tree{number}")
+        surfaces += tree(config, rng, base, height, palette.foliage, palette.wood, f"tree{number}")
     return surfaces

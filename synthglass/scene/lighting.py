@@ -35,11 +35,13 @@ def luminance(rgb) -> float:
     return float(np.asarray(rgb, dtype=np.float64) @ _LUMINANCE)
 
 
-def sky_image(rng: np.random.Generator, radiance: float, kind: str) -> np.ndarray:
+def sky_image(rng: np.random.Generator, radiance: float, kind: str,
+              config: LightingConfig = LightingConfig()) -> np.ndarray:
     """(32, 64, 3) float32 equirectangular sky: row 0 is the zenith (+y), the middle row the horizon.
 
-    kind "day": blue zenith to white horizon with value-noise clouds, a dim ground below the
-    horizon; "clear": the same without clouds and with a fixed zenith colour (draws nothing);
+    kind "day": blue zenith (config.day_zenith_brightness) to white horizon with value-noise clouds
+    (config.cloud_cover), a dim ground below the horizon; "clear": the same without clouds and with
+    a fixed zenith colour (draws nothing);
     "overcast": a grey dome three times brighter at the zenith than at the horizon (the CIE
     overcast sky); "night": a dark blue-grey dome. Radiance at the horizon has luminance `radiance`.
     """
@@ -55,13 +57,13 @@ def sky_image(rng: np.random.Generator, radiance: float, kind: str) -> np.ndarra
         image = np.broadcast_to(np.array([0.97, 0.99, 1.0]), (h, w, 3)) * np.where(above, gradient, 0.3)
         return (image * radiance).astype(np.float32)
     clear = kind == "clear"
-    zenith = np.array([0.25, 0.45, 1.0]) * (0.75 if clear else rng.uniform(0.5, 1.0))
+    zenith = np.array([0.25, 0.45, 1.0]) * (0.75 if clear else config.day_zenith_brightness.sample(rng))
     horizon = np.array([1.0, 1.0, 1.0])
     t = np.sqrt(np.clip(elevation / (np.pi / 2), 0.0, 1.0))[:, None, None]
     image = horizon * (1 - t) + zenith * t
     if not clear:
         clouds = textures.fractal_noise(rng, w, cells=4, octaves=3)[:h, :, None]
-        cover = rng.uniform(0.0, 1.0)
+        cover = config.cloud_cover.sample(rng)
         cloud = np.clip((clouds - (1.0 - cover)) * 3.0, 0.0, 1.0) * above
         image = image * (1 - cloud) + 0.9 * cloud
     image = np.where(above, image, 0.3 * horizon)
@@ -153,7 +155,7 @@ def _sun_heading(rng: np.random.Generator, config: LightingConfig, outer: list[G
     vertical = [e for e in outer if abs(e.wall.inward[1]) < 0.5]
     if vertical and bernoulli(rng, config.sun_through_window_probability):
         inward = vertical[int(rng.integers(len(vertical)))].wall.inward
-        turn = rng.uniform(-0.9, 0.9)
+        turn = config.sun_turn_rad.sample(rng)
         heading = np.array([inward[0] * np.cos(turn) - inward[2] * np.sin(turn), 0.0,
                             inward[0] * np.sin(turn) + inward[2] * np.cos(turn)])
         return heading / np.linalg.norm(heading)
@@ -201,10 +203,11 @@ def sample_lights(config: LightingConfig, rng: np.random.Generator, lamp_areas: 
         mode = config.mode.sample(rng)
         if mode == "day":
             sky_radiance = config.sky_radiance.sample(rng)
-            image = sky_image(rng, sky_radiance, "day")
+            image = sky_image(rng, sky_radiance, "day", config)
             elevation = np.radians(config.sun_elevation_deg.sample(rng))
             heading = _sun_heading(rng, config, outer)
-            irradiance = config.sun_irradiance.sample(rng) * light_color(rng.uniform(4500.0, 6000.0))
+            strength = config.sun_irradiance.sample(rng)
+            irradiance = strength * light_color(config.sun_color_temperature_k.sample(rng))
         elif mode == "overcast":
             sky_radiance = config.overcast_sky_radiance.sample(rng)
             image = sky_image(rng, sky_radiance, "overcast")

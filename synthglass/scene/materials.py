@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.family_schema import MaterialsConfig
+from synthglass.family_schema import MaterialsConfig, Range
 from synthglass.scene import textures
 from synthglass.scene.types import Material
 
@@ -57,10 +57,10 @@ def _textured(name: str, texture: np.ndarray, size_m: float, use_texture: bool, 
                     texture=texture if use_texture else None, texture_size_m=size_m, name=name)
 
 
-def _color(rng: np.random.Generator, lo: float, hi: float, saturation: float) -> tuple[float, float, float]:
-    """A random colour of brightness in [lo, hi] and chroma up to `saturation`."""
-    grey = rng.uniform(lo, hi)
-    hue = rng.uniform(-1.0, 1.0, 3) * saturation
+def _color(rng: np.random.Generator, brightness: Range, chroma: float) -> tuple[float, float, float]:
+    """A random colour of brightness in the range and each channel within a fraction `chroma` of it."""
+    grey = brightness.sample(rng)
+    hue = rng.uniform(-1.0, 1.0, 3) * chroma
     return tuple(float(np.clip(grey * (1.0 + h), 0.0, 1.0)) for h in hue)
 
 
@@ -68,19 +68,20 @@ def sample_palette(config: MaterialsConfig, rng: np.random.Generator, ground_kin
     size, use = config.texture_px, config.textures
     floor_kind = config.floor.sample(rng)
     floor_texture = {
-        "wood": lambda: textures.wood_planks(rng, size),
-        "tiles": lambda: textures.tiles(rng, size),
-        "carpet": lambda: textures.carpet(rng, size),
-        "concrete": lambda: textures.concrete(rng, size),
+        "wood": lambda: textures.wood_planks(rng, size, config),
+        "tiles": lambda: textures.tiles(rng, size, config),
+        "carpet": lambda: textures.carpet(rng, size, config),
+        "concrete": lambda: textures.concrete(rng, size, config),
     }[floor_kind]()
     floor = _textured(f"floor_{floor_kind}", floor_texture, _FLOOR_TEXTURE_M[floor_kind], use,
                       "plastic" if floor_kind in ("wood", "tiles") else "diffuse", 0.3)
 
     albedo = config.wall_albedo.sample(rng)
-    wall_color = _color(rng, albedo * 0.9, albedo, 0.08)
+    shade = config.wall_shade
+    wall_color = _color(rng, Range(albedo * shade.lo, albedo * shade.hi), config.wall_chroma)
     wall_kind = config.walls.sample(rng)
     if wall_kind == "brick":
-        walls = _textured("wall_brick", textures.brick(rng, size), 0.6, use)
+        walls = _textured("wall_brick", textures.brick(rng, size, config), 0.6, use)
     elif wall_kind == "plaster":
         walls = _textured("wall_plaster", textures.plaster(rng, size, wall_color), 1.5, use)
     else:
@@ -89,30 +90,32 @@ def sample_palette(config: MaterialsConfig, rng: np.random.Generator, ground_kin
 
     frame_kind = config.frames.sample(rng)
     if frame_kind == "colour":
-        color, kind, roughness = _color(rng, 0.08, 0.6, 0.8), "plastic", 0.4
+        color = _color(rng, config.frame_paint_brightness, config.frame_paint_chroma)
+        kind, roughness = "plastic", 0.4
     else:
         color, kind, roughness = _FRAME_COLORS[frame_kind]
     frames = Material(base_color=color, kind=kind, roughness=roughness, name=f"frame_{frame_kind}")
 
-    wood = _textured("wood", textures.wood_planks(rng, size, boards=3), 0.6, use, "plastic", 0.4)
-    fabric = [Material(base_color=_color(rng, 0.05, 0.6, 0.6), name=f"fabric{i}") for i in range(4)]
-    plastic = [Material(base_color=_color(rng, 0.1, 0.8, 0.4), kind="plastic", roughness=0.3,
-                        name=f"plastic{i}") for i in range(3)]
+    wood = _textured("wood", textures.wood_planks(rng, size, config, boards=3), 0.6, use, "plastic", 0.4)
+    fabric = [Material(base_color=_color(rng, config.fabric_brightness, config.fabric_chroma),
+                       name=f"fabric{i}") for i in range(4)]
+    plastic = [Material(base_color=_color(rng, config.plastic_brightness, config.plastic_chroma),
+                        kind="plastic", roughness=0.3, name=f"plastic{i}") for i in range(3)]
     metal = Material(base_color=(0.6, 0.6, 0.62), kind="metal", roughness=0.3, name="metal")
     foliage = _textured("foliage", textures.grass(rng, size), 0.5, use)
 
     ground_texture = {
         "grass": lambda: textures.grass(rng, size),
         "asphalt": lambda: textures.asphalt(rng, size),
-        "paving": lambda: textures.tiles(rng, size, count=8, grout=0.01),
+        "paving": lambda: textures.tiles(rng, size, config, count=8, grout=0.01),
     }[ground_kind]()
     ground = _textured(f"ground_{ground_kind}", ground_texture, _GROUND_TEXTURE_M[ground_kind], use)
-    facades = [_textured(f"facade{i}", textures.facade(rng, size), 14.0, use) for i in range(2)]
-    concrete = _textured("concrete", textures.concrete(rng, size), 2.5, use)
-    paving = _textured("paving", textures.tiles(rng, size, count=8, grout=0.01), 2.4, use)
+    facades = [_textured(f"facade{i}", textures.facade(rng, size, config), 14.0, use) for i in range(2)]
+    concrete = _textured("concrete", textures.concrete(rng, size, config), 2.5, use)
+    paving = _textured("paving", textures.tiles(rng, size, config, count=8, grout=0.01), 2.4, use)
     road = _textured("road", textures.asphalt(rng, size), 4.0, use)
-    decals = [Material(base_color=_color(rng, 0.02, 0.9, 0.7), kind="plastic", roughness=0.4,
-                       name=f"decal{i}") for i in range(3)]
+    decals = [Material(base_color=_color(rng, config.decal_brightness, config.decal_chroma), kind="plastic",
+                       roughness=0.4, name=f"decal{i}") for i in range(3)]
     return Palette(floor, walls, ceiling, frames, wood, fabric, plastic, metal, foliage, ground, facades,
                    concrete, paving, road, decals)
 

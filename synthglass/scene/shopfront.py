@@ -16,7 +16,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from synthglass.family_schema import Family, FamilyConfig, IntRange, Range, probability
+from synthglass.family_schema import ExteriorConfig, Family, FamilyConfig, IntRange, Range, probability
 from synthglass.scene.exterior import tree
 from synthglass.scene.lighting import LampArea
 from synthglass.scene.materials import Palette
@@ -46,6 +46,40 @@ class ShopfrontConfig:
         0.4, "the entrance is recessed: the door stands behind the facade between glass side lights")
     camera_outside_probability: float = probability(
         0.65, "the camera stands in the street (else inside the shop, looking out)")
+    neighbours_m: Range = setting(
+        Range(8.0, 20.0), "length of facade (the neighbours' fronts) on either side of the shop", 2.0, 500.0,
+        added_later=True)
+    storey_height_m: Range = setting(
+        Range(2.9, 3.4), "floor to floor height of a storey above the shop", 2.0, 20.0, added_later=True)
+    parapet_m: Range = setting(
+        Range(0.3, 1.2), "height of the facade above the top storey", 0.0, 20.0, added_later=True)
+    fascia_m: Range = setting(
+        Range(0.4, 0.9), "height of the fascia between the shop front's glass and the shop's ceiling",
+        0.05, 2.0, added_later=True)
+    window_sill_m: Range = setting(
+        Range(0.2, 0.7), "height of the shop windows' sill above the sidewalk", 0.0, 2.0, added_later=True)
+    transom_height_m: Range = setting(
+        Range(0.35, 0.6), "height of a row of transom lights", 0.1, 3.0, added_later=True)
+    recess_m: Range = setting(
+        Range(0.8, 1.6), "how far a recessed entrance's door stands behind the facade", 0.2, 10.0,
+        added_later=True)
+    upper_window_bay_m: Range = setting(
+        Range(2.6, 3.6), "distance between the windows of an upper storey", 0.5, 50.0, added_later=True)
+    upper_window_width_m: Range = setting(
+        Range(0.9, 1.6), "width of an upper-storey window", 0.2, 20.0, added_later=True)
+    upper_window_height_m: Range = setting(
+        Range(1.2, 1.7), "height of an upper-storey window (clipped to a metre below the storey's "
+        "height)", 0.2, 20.0, added_later=True)
+    upper_window_panes: IntRange = setting(
+        IntRange(1, 2), "panes side by side in an upper-storey window", 1, 10, added_later=True)
+    lit_flat_probability: float = probability(
+        0.5, "the room behind an upper-storey window has a ceiling lamp (on at night; with "
+        "randomize.lighting false every such room has one)", added_later=True)
+    awning_depth_m: Range = setting(
+        Range(0.8, 1.6), "how far an awning reaches out over the sidewalk", 0.1, 10.0, added_later=True)
+    far_sidewalk_m: Range = setting(
+        Range(2.0, 4.0), "width of the sidewalk across the street (at most 6: the street is at least 7 "
+        "wider than the near sidewalk)", 0.5, 6.0, added_later=True)
 
 
 @dataclass(frozen=True)
@@ -79,11 +113,11 @@ def _box_room(x0: float, x1: float, y0: float, y1: float, depth: float, material
     return [Surface(f"{name}_{i}", rect, material, "shell") for i, rect in enumerate(rects)]
 
 
-def _street(rng: np.random.Generator, palette: Palette, x_range, sidewalk: float, street: float
-            ) -> tuple[list[Surface], list[Area]]:
+def _street(spec: ShopfrontConfig, rng: np.random.Generator, palette: Palette, x_range, sidewalk: float,
+            street: float) -> tuple[list[Surface], list[Area]]:
     """Sidewalk, kerb, road and the far sidewalk, with the areas people and cars stand on."""
     x0, x1 = x_range
-    far_kerb = -street + rng.uniform(2.0, 4.0)
+    far_kerb = -street + spec.far_sidewalk_m.sample(rng)
     surfaces = [
         Surface("sidewalk", _horizontal(x0, x1, -sidewalk, 0.0, 0.0), palette.paving, "shell"),
         Surface("road", _horizontal(x0, x1, far_kerb, -sidewalk, -_KERB), palette.road, "shell"),
@@ -99,16 +133,17 @@ def _street(rng: np.random.Generator, palette: Palette, x_range, sidewalk: float
     return surfaces, areas
 
 
-def _street_furniture(rng: np.random.Generator, palette: Palette, x_range, sidewalk: float, street: float,
-                      trees: int) -> tuple[list[Surface], list[np.ndarray], list[Box]]:
+def _street_furniture(config: ExteriorConfig, rng: np.random.Generator, palette: Palette, x_range,
+                      sidewalk: float, street: float) -> tuple[list[Surface], list[np.ndarray], list[Box]]:
     """Lamp posts along the kerb, trees between them and the buildings opposite (category
     "exterior"): (surfaces, lamp head points, boxes furniture keeps out of)."""
     x0, x1 = x_range
     surfaces, heads, keepouts = [], [], []
-    spacing = rng.uniform(12.0, 20.0)
+    trees = config.trees.sample(rng)
+    spacing = config.street_lamp_spacing_m.sample(rng)
     z = -sidewalk + 0.5
     for k, x in enumerate(np.arange(x0 + rng.uniform(1.0, spacing), x1 - 1.0, spacing)):
-        height = rng.uniform(4.5, 6.5)
+        height = config.street_lamp_height_m.sample(rng)
         post = aabb_box([x - 0.06, CLEARANCE, z - 0.06], [x + 0.06, height, z + 0.06])
         arm = aabb_box([x - 0.04, height - 0.08, z + 0.06], [x + 0.04, height, z + 1.2])
         head = aabb_box([x - 0.3, height - 0.2, z + 1.0], [x + 0.3, height - 0.08, z + 1.5])
@@ -122,12 +157,14 @@ def _street_furniture(rng: np.random.Generator, palette: Palette, x_range, sidew
         if any(np.all(np.abs(bounds.center[[0, 2]] - other.center[[0, 2]]) < bounds.half_extents[[0, 2]]
                       + other.half_extents[[0, 2]]) for other in keepouts):
             continue
-        surfaces += tree(rng, np.array([x, 0.0, z]), rng.uniform(4.0, 8.0), palette.foliage, palette.wood,
-                         f"street_tree{k}")
+        surfaces += tree(config, rng, np.array([x, 0.0, z]), config.street_tree_height_m.sample(rng),
+                         palette.foliage, palette.wood, f"street_tree{k}")
         keepouts.append(bounds)
     x = x0
     while x < x1:  # the buildings opposite, side by side
-        width, height, depth = rng.uniform(6.0, 15.0), rng.uniform(8.0, 25.0), rng.uniform(8.0, 14.0)
+        width = config.opposite_building_width_m.sample(rng)
+        height = config.opposite_building_height_m.sample(rng)
+        depth = config.opposite_building_depth_m.sample(rng)
         box = aabb_box([x, CLEARANCE, -street - depth], [min(x + width, x1) - 0.01, height, -street])
         surfaces.append(Surface(f"opposite{len(surfaces)}", box,
                                 palette.facades[int(rng.integers(len(palette.facades)))],
@@ -141,20 +178,19 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
     layout, spec, panes = streams.layout, config.shopfront, config.panes
     shop_width, shop_depth = spec.shop_width_m.sample(layout), spec.shop_depth_m.sample(layout)
     shop_height = spec.shop_height_m.sample(layout)
-    storeys, storey_height = spec.storeys_above.sample(layout), layout.uniform(2.9, 3.4)
-    neighbours = layout.uniform(8.0, 20.0)
+    storeys, storey_height = spec.storeys_above.sample(layout), spec.storey_height_m.sample(layout)
+    neighbours = spec.neighbours_m.sample(layout)
     x_left, x_right = -neighbours, shop_width + neighbours
-    facade_height = shop_height + storeys * storey_height + layout.uniform(0.3, 1.2)
+    facade_height = shop_height + storeys * storey_height + spec.parapet_m.sample(layout)
     facade = Wall("facade", [x_left, 0.0, 0.0], _X, x_right - x_left, facade_height)  # inward +z: the shop
 
     # The shop front: piers at both ends, a glass door, shop windows (and transoms) beside it.
-    fascia = layout.uniform(0.4, 0.9)
-    top = shop_height - fascia
-    sill = layout.uniform(0.2, 0.7)
+    top = shop_height - spec.fascia_m.sample(layout)
+    sill = spec.window_sill_m.sample(layout)
     frame, mullion, depth = panes.frame_width_m.sample(layout), panes.mullion_width_m.sample(layout), \
         panes.frame_depth_m.sample(layout)
     transom = bernoulli(layout, spec.transom_probability) and top - sill > 2.2
-    transom_y = top - layout.uniform(0.35, 0.6) if transom else top
+    transom_y = top - spec.transom_height_m.sample(layout) if transom else top
     leaves = 2 if bernoulli(layout, spec.double_door_probability) else 1
     leaf_width = panes.door_width_m.sample(layout)
     door_height = min(panes.door_height_m.sample(layout), transom_y - frame - 0.05)
@@ -163,7 +199,7 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
     door_s0 = float(layout.choice([a, (a + b - door_total) / 2, b - door_total]))
     elements, openings = [], []
     glazing.new_element(slab=False)  # a sunlit front: thin sheets
-    recess = layout.uniform(0.8, 1.6) if bernoulli(layout, spec.recess_probability) else 0.0
+    recess = spec.recess_m.sample(layout) if bernoulli(layout, spec.recess_probability) else 0.0
     if recess:  # the door stands in a wall `recess` behind the facade, glass side lights either side
         entrance = Wall("entrance", [x_left + door_s0, 0.0, recess], _X, door_total, top)
         door_panes, door_frames, (e0, e1, door_frame, kick) = door_leaves(
@@ -229,9 +265,9 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
     # Upper storeys: aligned windows, each backed by a shallow room (some lit at night).
     surfaces, lamp_areas = surfaces_recess, [LampArea(0.0, shop_width, 0.0, shop_depth, shop_height)]
     if storeys:
-        bay = layout.uniform(2.6, 3.6)
-        window_width, window_height = layout.uniform(0.9, 1.6), min(layout.uniform(1.2, 1.7),
-                                                                    storey_height - 1.0)
+        bay = spec.upper_window_bay_m.sample(layout)
+        window_width = spec.upper_window_width_m.sample(layout)
+        window_height = min(spec.upper_window_height_m.sample(layout), storey_height - 1.0)
         # Windows over the shop and a few bays either side (the facade runs on as plain wall).
         centers = np.arange(max(neighbours - 6.0, 1.0) + bay / 2, min(neighbours + shop_width + 6.0,
                                                                       facade.length - 1.0) - bay / 2, bay)
@@ -241,7 +277,7 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
             for k, center in enumerate(centers):
                 w0, w1, y0 = center - window_width / 2, center + window_width / 2, base + 0.9
                 new, holders = glazed_grid(glazing, "window", facade, w0, w1, y0, y0 + window_height,
-                                           int(layout.integers(1, 3)), 1, 0.05, 0.05, 0.08)
+                                           spec.upper_window_panes.sample(layout), 1, 0.05, 0.05, 0.08)
                 elements.append(GlassElement("window_band", facade, new, holders, (w0, w1, y0,
                                                                                    y0 + window_height),
                                              (w0, w1, y0, y0 + window_height), (-1,), True))
@@ -249,7 +285,8 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
                 x0, x1 = x_left + w0 - 0.3, x_left + w1 + 0.3
                 surfaces += _box_room(x0, x1, base + 0.02, base + storey_height - 0.02, 1.5, palette.walls,
                                       f"flat{storey}_{k}")
-                if bernoulli(layout, 0.5):
+                # Drawn with the lighting knob off too, so that the layout stream stays as it was.
+                if bernoulli(layout, spec.lit_flat_probability) or not config.randomize.lighting:
                     lamp_areas.append(LampArea(x0 + 0.2, x1 - 0.2, 0.2, 1.3, base + storey_height - 0.02))
     surfaces += [Surface(f"facade{i}", facade.rect(*piece), palette.walls, "shell")
                  for i, piece in enumerate(split_wall(facade.length, facade_height, openings))]
@@ -268,20 +305,20 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
                                    shop_height / 2), palette.walls, "shell"),
     ]
     if bernoulli(layout, spec.awning_probability):
-        reach = layout.uniform(0.8, 1.6)
+        reach = spec.awning_depth_m.sample(layout)
         awning = aabb_box([-0.2, top + 0.05, -reach], [shop_width + 0.2, top + 0.12, -0.01])
         surfaces.append(Surface("awning", awning, palette.fabric[0], "shell"))
 
     sidewalk = spec.sidewalk_m.sample(layout)
     street = max(spec.street_width_m.sample(layout), sidewalk + 7.0)  # room for a road and a far sidewalk
     x_range = (x_left, x_right)
-    street_surfaces, areas = _street(layout, palette, x_range, sidewalk, street)
+    street_surfaces, areas = _street(spec, layout, palette, x_range, sidewalk, street)
     surfaces += street_surfaces
     areas.append(Area(0.0, shop_width, 0.3, shop_depth, 0.0, shop_height))
     heads, keepouts = [], []
     if config.randomize.exterior and config.exterior.enabled:
-        scenery, heads, keepouts = _street_furniture(streams.exterior, palette, x_range, sidewalk, street,
-                                                     config.exterior.trees.sample(streams.exterior))
+        scenery, heads, keepouts = _street_furniture(config.exterior, streams.exterior, palette, x_range,
+                                                     sidewalk, street)
         surfaces += scenery
     site = Site(surfaces, elements, areas, lamp_areas, (x_left - 5.0, x_right + 5.0, -street - 20.0,
                                                         shop_depth + 5.0),

@@ -2,12 +2,15 @@
 
 Every texture is (size, size, 3) float32, linear RGB in [0, 1], and tiles seamlessly (noise
 lattices wrap around), so a renderer may repeat it every `Material.texture_size_m` metres.
-Each function draws from the `rng` it is given and nothing else.
+Each function draws from the `rng` it is given and nothing else; colour ranges, option sets and
+jitter amounts come from the `MaterialsConfig` it is given.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from synthglass.family_schema import MaterialsConfig
 
 
 def _smoothstep(t: np.ndarray) -> np.ndarray:
@@ -67,9 +70,9 @@ def plaster(rng: np.random.Generator, size: int, color) -> np.ndarray:
     return np.clip(np.asarray(color, np.float32) * (0.93 + 0.14 * mottle[..., None]), 0, 1).astype(np.float32)
 
 
-def wood_planks(rng: np.random.Generator, size: int, boards: int = 6) -> np.ndarray:
+def wood_planks(rng: np.random.Generator, size: int, config: MaterialsConfig, boards: int = 6) -> np.ndarray:
     """Floor boards along x: per-board tone, stretched grain rings, dark joints (covers `boards`)."""
-    base = _jitter_color(rng, (0.35, 0.2, 0.09), 0.3)
+    base = _jitter_color(rng, (0.35, 0.2, 0.09), config.wood_jitter)
     rows = np.arange(size) * boards // size
     tone = 0.75 + 0.5 * rng.random(boards)
     grain_noise = fractal_noise(rng, size, cells=2, octaves=3, stretch=(1, 8))
@@ -85,9 +88,10 @@ def wood_planks(rng: np.random.Generator, size: int, boards: int = 6) -> np.ndar
     return np.clip(base * shade[..., None], 0, 1).astype(np.float32)
 
 
-def tiles(rng: np.random.Generator, size: int, count: int = 4, grout=0.02) -> np.ndarray:
+def tiles(rng: np.random.Generator, size: int, config: MaterialsConfig, count: int = 4,
+          grout=0.02) -> np.ndarray:
     """Square tiles (count x count) with grout lines and a per-tile colour variation."""
-    base = _jitter_color(rng, rng.choice([0.75, 0.5, 0.3]) * np.ones(3), 0.15)
+    base = _jitter_color(rng, config.tile_colors.sample(rng), config.tile_jitter)
     index = np.arange(size) * count // size
     variation = 0.9 + 0.2 * rng.random((count, count))
     shade = variation[np.ix_(index, index)] * (0.95 + 0.1 * fractal_noise(rng, size, 8, 3))
@@ -100,9 +104,9 @@ def tiles(rng: np.random.Generator, size: int, count: int = 4, grout=0.02) -> np
     return np.clip(image, 0, 1).astype(np.float32)
 
 
-def brick(rng: np.random.Generator, size: int, rows: int = 8) -> np.ndarray:
+def brick(rng: np.random.Generator, size: int, config: MaterialsConfig, rows: int = 8) -> np.ndarray:
     """Running-bond brick: rows of bricks two rows high per brick length, offset every other row."""
-    base = _jitter_color(rng, (0.42, 0.16, 0.09), 0.25)
+    base = _jitter_color(rng, (0.42, 0.16, 0.09), config.brick_jitter)
     per_row = rows // 2
     y = np.arange(size)
     row = y * rows // size
@@ -118,18 +122,18 @@ def brick(rng: np.random.Generator, size: int, rows: int = 8) -> np.ndarray:
     return np.clip(image, 0, 1).astype(np.float32)
 
 
-def carpet(rng: np.random.Generator, size: int) -> np.ndarray:
+def carpet(rng: np.random.Generator, size: int, config: MaterialsConfig) -> np.ndarray:
     """Carpet: fine high-contrast fibre noise over a slowly varying colour."""
-    base = _jitter_color(rng, rng.choice([(0.12, 0.14, 0.2), (0.25, 0.22, 0.2), (0.2, 0.08, 0.07)]), 0.3)
+    base = _jitter_color(rng, config.carpet_colors.sample(rng), config.carpet_jitter)
     fibre = rng.random((size, size)).astype(np.float32)
     slow = fractal_noise(rng, size, cells=4, octaves=2)
     shade = 0.7 + 0.35 * fibre + 0.2 * slow
     return np.clip(base * shade[..., None], 0, 1).astype(np.float32)
 
 
-def concrete(rng: np.random.Generator, size: int) -> np.ndarray:
+def concrete(rng: np.random.Generator, size: int, config: MaterialsConfig) -> np.ndarray:
     """Polished concrete: grey fractal noise with darker pits."""
-    grey = rng.uniform(0.25, 0.5)
+    grey = config.concrete_grey.sample(rng)
     noise = fractal_noise(rng, size, cells=4, octaves=6)
     pits = rng.random((size, size)) < 0.004
     shade = 0.85 + 0.3 * noise
@@ -148,15 +152,16 @@ def asphalt(rng: np.random.Generator, size: int) -> np.ndarray:
     return _colorize(0.6 * noise + 0.4 * grain, (0.04, 0.04, 0.045), (0.12, 0.12, 0.12))
 
 
-def facade(rng: np.random.Generator, size: int, floors: int = 4, bays: int = 4) -> np.ndarray:
+def facade(rng: np.random.Generator, size: int, config: MaterialsConfig, floors: int = 4,
+           bays: int = 4) -> np.ndarray:
     """A building face: `floors` x `bays` dark windows on a wall colour (covers 4 storeys)."""
-    wall = _jitter_color(rng, rng.choice([(0.55, 0.52, 0.47), (0.3, 0.3, 0.32), (0.45, 0.3, 0.22)]), 0.2)
+    wall = _jitter_color(rng, config.facade_colors.sample(rng), config.facade_jitter)
     image = np.broadcast_to(wall, (size, size, 3)).copy()
     image *= (0.9 + 0.2 * fractal_noise(rng, size, 4, 3))[..., None]
     y = (np.arange(size) * floors % size) / size
     x = (np.arange(size) * bays % size) / size
     window = ((y > 0.3) & (y < 0.85))[:, None] & ((x > 0.15) & (x < 0.85))[None, :]
-    glass = _jitter_color(rng, (0.08, 0.1, 0.13), 0.3)
+    glass = _jitter_color(rng, (0.08, 0.1, 0.13), config.facade_window_jitter)
     image[window] = glass
     return np.clip(image, 0, 1).astype(np.float32)
 

@@ -193,6 +193,15 @@ lighting:
   exposure_key: 0.18
   # random stops added to the exposure
   exposure_jitter_ev: [-0.5, 0.5]
+  # brightness of the day sky's blue zenith (its white horizon: 1)
+  day_zenith_brightness: [0.5, 1.0]
+  # how much of the day sky's cloud pattern shows as cloud (0: none)
+  cloud_cover: [0.0, 1.0]
+  # turn of the sun's azimuth away from straight in through the element it shines through, in
+  # radians
+  sun_turn_rad: [-0.9, 0.9]
+  # colour temperature of the sun
+  sun_color_temperature_k: [4500.0, 6000.0]
 
 # surface materials and textures
 materials:
@@ -208,6 +217,48 @@ materials:
   frames: {aluminium: 0.4, white: 0.3, black: 0.2, wood: 0.1}
   # brightness of walls and ceiling
   wall_albedo: [0.45, 0.85]
+  # brightness of the wall colour as a fraction of wall_albedo
+  wall_shade: [0.9, 1.0]
+  # how far each channel of the wall colour departs from its brightness (a fraction, drawn per
+  # channel in [-chroma, chroma]; the same for the other *_chroma)
+  wall_chroma: 0.08
+  # brightness of painted frames (frames: colour)
+  frame_paint_brightness: [0.08, 0.6]
+  # chroma of painted frames
+  frame_paint_chroma: 0.8
+  # brightness of the fabric colours (seats, clothes, awnings)
+  fabric_brightness: [0.05, 0.6]
+  # chroma of the fabric colours
+  fabric_chroma: 0.6
+  # brightness of the plastic colours (furniture, bins, plant pots)
+  plastic_brightness: [0.1, 0.8]
+  # chroma of the plastic colours
+  plastic_chroma: 0.4
+  # brightness of the sticker colours
+  decal_brightness: [0.02, 0.9]
+  # chroma of the sticker colours
+  decal_chroma: 0.7
+  # how far each channel of a wood texture's colour departs from its brown (a fraction, drawn per
+  # channel; the same for the other *_jitter)
+  wood_jitter: 0.3
+  # colours of floor tiles and paving, one picked per texture
+  tile_colors: [[0.75, 0.75, 0.75], [0.5, 0.5, 0.5], [0.3, 0.3, 0.3]]
+  # colour jitter of tiles and paving
+  tile_jitter: 0.15
+  # colour jitter of bricks
+  brick_jitter: 0.25
+  # colours of carpet, one picked per texture
+  carpet_colors: [[0.12, 0.14, 0.2], [0.25, 0.22, 0.2], [0.2, 0.08, 0.07]]
+  # colour jitter of carpet
+  carpet_jitter: 0.3
+  # brightness of concrete
+  concrete_grey: [0.25, 0.5]
+  # wall colours of the facades of buildings outside, one picked per texture
+  facade_colors: [[0.55, 0.52, 0.47], [0.3, 0.3, 0.32], [0.45, 0.3, 0.22]]
+  # colour jitter of a facade's wall
+  facade_jitter: 0.2
+  # colour jitter of a facade's windows
+  facade_window_jitter: 0.3
 
 # occluding furniture
 furniture:
@@ -241,6 +292,31 @@ exterior:
   tree_distance_m: [4.0, 30.0]
   # tree height
   tree_height_m: [4.0, 12.0]
+  # width of a building's face towards the site
+  building_width_m: [8.0, 30.0]
+  # depth of a building away from the site
+  building_depth_m: [8.0, 20.0]
+  # turn of a building away from facing the site, in radians
+  building_turn_rad: [-0.3, 0.3]
+  # side of a tree's square trunk
+  tree_trunk_width_m: [0.2, 0.5]
+  # height of a tree's trunk as a fraction of the tree's height
+  tree_trunk_fraction: [0.35, 0.55]
+  # width of a tree's crown as a fraction of the crown's height
+  tree_crown_width_fraction: [0.5, 0.9]
+  # distance between lamp posts along a street (builders with a street: shopfront; the same for the
+  # other street_* and opposite_*)
+  street_lamp_spacing_m: [12.0, 20.0]
+  # height of a lamp post
+  street_lamp_height_m: [4.5, 6.5]
+  # height of a tree along the kerb (how many: trees)
+  street_tree_height_m: [4.0, 8.0]
+  # width of a building across the street
+  opposite_building_width_m: [6.0, 15.0]
+  # height of a building across the street
+  opposite_building_height_m: [8.0, 25.0]
+  # depth of a building across the street
+  opposite_building_depth_m: [8.0, 14.0]
 
 # camera effects on the RGB (labels untouched)
 sensor:
@@ -282,8 +358,9 @@ randomize:
   # random materials and procedural textures (false: plain grey diffuse surfaces by role,
   # materials.NEUTRAL_GREYS)
   materials: true
-  # random lighting and exposure (false: day, a clear sky of radiance 1, the sun at 45 deg elevation
-  # from a fixed azimuth, lamps of 4000 K on, exposure metered without jitter)
+  # random lighting and exposure (false: day, a clear sky of radiance 1, the sun of 5500 K at 45 deg
+  # elevation from a fixed azimuth, lamps of 4000 K on in every lamp area (each upper-storey room of
+  # a shopfront has one), exposure metered without jitter)
   lighting: true
   # scenery outside (false: no ground, buildings, trees or street furniture beyond the site itself,
   # and a constant sky)
