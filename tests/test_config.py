@@ -112,6 +112,12 @@ def test_partial_file_keeps_defaults_and_scalars_are_fixed(tmp_path):
         ("family: f\ncamera:\n  multi_plane_min: [1, 3]\n", "camera.multi_plane_min", "[1, 3]"),
         ("family: f\ncamera:\n  multi_plane_probability: 2\n", "camera.multi_plane_probability", "2"),
         ("family: f\nbuilder: corridor\ncorridor:\n  setback_m: [0.2, 9]\n", "corridor.setback_m", "9"),
+        ("family: f\nexterior:\n  building_width_m: [8, 2000]\n", "exterior.building_width_m", "2000"),
+        ("family: f\nlighting:\n  sun_color_temperature_k: [1000, 6000]\n",
+         "lighting.sun_color_temperature_k", "1000"),
+        ("family: f\nmaterials:\n  wall_chroma: 2\n", "materials.wall_chroma", "2"),
+        ("family: f\nmaterials:\n  carpet_colors: [[0.1, 0.2, 1.5]]\n", "materials.carpet_colors", "1.5"),
+        ("family: f\nmaterials:\n  tile_colors: [[0.1, 0.2]]\n", "materials.tile_colors", "0.2"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, value):
@@ -199,6 +205,7 @@ def test_a_section_the_builder_does_not_read_is_an_error(tmp_path):
          "atrium.level_height_m"),
         ("family: f\nbuilder: stair\nstair:\n  rise_m: 2.4\n", "stair.rise_m"),
         ("family: f\nbuilder: shopfront\nshopfront:\n  shop_height_m: 2.0\n", "shopfront.shop_height_m"),
+        ("family: f\nbuilder: shopfront\nshopfront:\n  far_sidewalk_m: [2, 9]\n", "shopfront.far_sidewalk_m"),
         ("family: f\nbuilder: layered\nlayered:\n  layers: [2, 9]\n", "layered.layers"),
         ("family: f\nrandomize:\n  lighting: 0\n", "randomize.lighting"),
         ("family: f\npanes:\n  frame_profile: {round: 1}\n", "panes.frame_profile.round"),

@@ -322,6 +322,61 @@ def test_camera_knob_off_fixes_the_pose_at_the_ranges_midpoints(configs):
     assert poses == {round((camera.distance_to_glass_m.lo + camera.distance_to_glass_m.hi) / 2, 9)}
 
 
+@pytest.mark.parametrize("name", ["default", "shopfront"])
+@pytest.mark.parametrize("knob", ["materials", "lighting", "exterior"])
+def test_a_knob_off_draws_none_of_its_sections_ranges(configs, name, knob):
+    """Fixing every range of the knob's section at its top changes nothing while the knob is off."""
+    off = with_knob_off(configs[name], knob)
+    section = getattr(off, knob)
+    fixed = {}
+    for field in dataclasses.fields(section):
+        value = getattr(section, field.name)
+        # The ground's height is still drawn and recorded (info), but with no ground nothing shows it.
+        if isinstance(value, (Range, IntRange)) and field.name != "ground_below_floor_m":
+            fixed[field.name] = type(value)(value.hi, value.hi)
+    changed = dataclasses.replace(off, **{knob: dataclasses.replace(section, **fixed)})
+    for index in range(2):
+        first = list(flatten(build_scene(off, scene_rng(8, index))))
+        second = list(flatten(build_scene(changed, scene_rng(8, index))))
+        assert [path for path, _ in first] == [path for path, _ in second]
+        assert [path for (path, a), (_, b) in zip(first, second) if not same(a, b)] == []
+
+
+def test_lighting_knob_off_lights_every_upper_storey_room_of_a_shopfront(configs):
+    config = configs["shopfront"]
+    config = dataclasses.replace(config, shopfront=dataclasses.replace(config.shopfront,
+                                                                       storeys_above=IntRange(2, 2)))
+
+    def lamps(config, probability):
+        config = dataclasses.replace(config, shopfront=dataclasses.replace(
+            config.shopfront, lit_flat_probability=probability))
+        return sum(isinstance(light, AreaLight) for light in build_scene(config, scene_rng(6, 0)).lights)
+
+    night = dataclasses.replace(config, lighting=dataclasses.replace(config.lighting,
+                                                                     mode=Choice.of(night=1.0)))
+    assert lamps(night, 0.0) < lamps(night, 1.0)
+    off = with_knob_off(config, "lighting")
+    assert lamps(off, 0.0) == lamps(off, 0.5) == lamps(off, 1.0)
+
+
+def test_configured_street_sizes_reach_the_shopfront(configs):
+    config = configs["shopfront"]
+    exterior = dataclasses.replace(config.exterior, street_lamp_height_m=Range(5.0, 5.0),
+                                   opposite_building_height_m=Range(12.0, 12.0),
+                                   opposite_building_depth_m=Range(10.0, 10.0))
+    shopfront = dataclasses.replace(config.shopfront, far_sidewalk_m=Range(3.0, 3.0))
+    fixed = dataclasses.replace(config, exterior=exterior, shopfront=shopfront)
+    for index in range(3):
+        scene = build_scene(fixed, scene_rng(2, index))
+        shapes = {s.name: s.shape for s in scene.surfaces}
+        posts = [box for name, box in shapes.items() if name.startswith("lamp_post") and name.endswith("_0")]
+        opposite = [box for name, box in shapes.items() if name.startswith("opposite")]
+        assert posts and all(box.center[1] + box.half_extents[1] == pytest.approx(5.0) for box in posts)
+        assert opposite and all(box.center[1] + box.half_extents[1] == pytest.approx(12.0)
+                                and box.half_extents[2] == pytest.approx(5.0) for box in opposite)
+        assert shapes["far_kerb"].center[2] == pytest.approx(-scene.info["street_width_m"] + 3.0)
+
+
 def test_lighting_knob_off_gives_one_lighting_for_every_scene(configs):
     off = with_knob_off(configs["office"], "lighting")
     suns, skies = set(), set()

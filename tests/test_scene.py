@@ -10,7 +10,8 @@ import pytest
 
 from synthglass import geometry
 from synthglass.errors import UserError
-from synthglass.family_config import Range, load_family
+from synthglass.family_config import Choice, IntRange, Range, load_family
+from synthglass.family_schema import Colors, MaterialsConfig
 from synthglass.scene import (
     AreaLight,
     Box,
@@ -20,6 +21,8 @@ from synthglass.scene import (
     scene_rng,
 )
 from synthglass.labels.compute import compute_labels
+from synthglass.scene.lighting import light_color, luminance
+from synthglass.scene.materials import sample_palette
 from synthglass.scene.room import split_wall
 
 DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "scenes" / "default.yaml"
@@ -180,6 +183,46 @@ def test_same_seed_gives_an_identical_scene_and_other_seeds_differ(config):
         not same(a, b) for (_, a), (_, b) in zip(first, other))
     origins = {tuple(build_scene(config, scene_rng(5, i)).camera.origin) for i in range(5)}
     assert len(origins) == 5
+
+
+# ----------------------------------------------------------------------------- configured draws
+
+
+def test_configured_building_and_tree_sizes_reach_the_scene(config):
+    exterior = dataclasses.replace(
+        config.exterior, buildings=IntRange(6, 6), building_width_m=Range(9.0, 9.0),
+        building_height_m=Range(20.0, 20.0), building_depth_m=Range(11.0, 11.0), trees=IntRange(4, 4),
+        tree_height_m=Range(6.0, 6.0), tree_trunk_width_m=Range(0.3, 0.3),
+        tree_trunk_fraction=Range(0.5, 0.5))
+    fixed = dataclasses.replace(config, exterior=exterior)
+    for index in range(3):
+        scene = build_scene(fixed, scene_rng(4, index))
+        buildings = [s.shape for s in scene.surfaces if s.name.startswith("building")]
+        trunks = [s.shape for s in scene.surfaces if s.name.endswith("_trunk")]
+        assert buildings and all(np.allclose(box.half_extents, [4.5, 10.0, 5.5]) for box in buildings)
+        assert trunks and all(np.allclose(box.half_extents, [0.15, 1.5, 0.15]) for box in trunks)
+
+
+def test_configured_sun_colour_temperature_reaches_the_scene(config):
+    lighting = dataclasses.replace(config.lighting, mode=Choice.of(day=1.0),
+                                   sun_color_temperature_k=Range(3000.0, 3000.0))
+    for index in range(3):
+        scene = build_scene(dataclasses.replace(config, lighting=lighting), scene_rng(4, index))
+        sun = next(light for light in scene.lights if isinstance(light, SunLight))
+        irradiance = np.asarray(sun.irradiance)
+        assert irradiance / luminance(irradiance) == pytest.approx(light_color(3000.0))
+
+
+def test_configured_colours_reach_the_palette():
+    materials = dataclasses.replace(
+        MaterialsConfig(), floor=Choice.of(carpet=1.0), carpet_colors=Colors(((0.1, 0.2, 0.3),)),
+        carpet_jitter=0.0, fabric_brightness=Range(0.3, 0.3), fabric_chroma=0.0)
+    for seed in range(3):
+        palette = sample_palette(materials, np.random.default_rng(seed), "grass")
+        assert all(fabric.base_color == (0.3, 0.3, 0.3) for fabric in palette.fabric)
+        # Carpet is its colour times a grey shade (never clipped): the mean keeps its hue.
+        mean = np.asarray(palette.floor.base_color)
+        assert mean / mean[2] == pytest.approx([1 / 3, 2 / 3, 1.0], rel=1e-5)
 
 
 # ----------------------------------------------------------------------------- geometry over many seeds
