@@ -6,8 +6,8 @@ family declares its layout section and its FamilyConfig subclass in its own modu
 `synthglass.scene`, which imports this one. Every field is a `typed_config.setting`: a docstring,
 its allowed bounds or options, and a default, so a family file lists only what differs. In YAML,
 a random quantity is a `[lo, hi]` list (a scalar means fixed), a categorical choice is an
-`{option: weight}` map (a single option name means that option always), probabilities are numbers
-in [0, 1].
+`{option: weight}` map (a single option name means that option always), a set of colours picked
+uniformly is a list of `[r, g, b]` (`Colors`), probabilities are numbers in [0, 1].
 
 Ablations: `with_knob_off(config, knob)` for a knob in KNOBS switches one randomisation off (in
 every member of a mix); `fixed_camera` is the camera with its randomisation off.
