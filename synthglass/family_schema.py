@@ -155,8 +155,8 @@ class Choice:
         return cls(tuple(pairs))
 
 
-def probability(default: float, doc: str):
-    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0)
+def probability(default: float, doc: str, added_later: bool = False):
+    return setting(default, doc + " (probability in [0, 1])", 0.0, 1.0, added_later=added_later)
 
 
 # The real camera: 1280 px of 4.8 um behind a 6 mm lens, fx = 1250 px (CONVENTIONS.md).
@@ -262,12 +262,21 @@ class PanesConfig:
         Range(1.0, 2.2), "height of a window opening (clipped to fit below the ceiling)", 0.2, 50.0)
     window_transom_probability: float = probability(
         0.2, "a tall window band is split by a transom into an upper and a lower row (coplanar)")
+    window_transom_height_fraction: Range = setting(
+        Range(0.55, 0.75), "height of a transom's middle above the band's glass bottom, as a fraction of "
+        "the glass height", 0.1, 0.9, added_later=True)
     door_leaves: IntRange = setting(IntRange(1, 2), "leaves of a glass door", 1, 2)
     door_width_m: Range = setting(Range(0.8, 1.1), "width of one door leaf", 0.3, 5.0)
     door_height_m: Range = setting(
         Range(2.0, 2.4), "height of a door leaf (clipped below the ceiling)", 1.0, 10.0)
+    door_kick_rail_m: Range = setting(
+        Range(0.05, 0.25), "height of the solid rail at the foot of a glass door leaf", 0.01, 0.9,
+        added_later=True)
     partition_panes: IntRange = setting(IntRange(2, 6), "panes side by side in a partition", 1, 50)
     partition_pane_width_m: Range = setting(Range(0.8, 1.6), "width of one partition pane", 0.2, 20.0)
+    partition_position: Range = setting(
+        Range(0.35, 0.65), "where a partition across the room stands, as a fraction of the room's "
+        "extent across it", 0.05, 0.95, added_later=True)
     partition_frameless_probability: float = probability(
         0.3, "partition panes are butt-jointed without mullions")
     partition_base_probability: float = probability(
@@ -282,6 +291,9 @@ class PanesConfig:
     ior: Range = setting(Range(1.45, 1.55), "index of refraction of the glass", 1.0, 3.0)
     tint_strength: Range = setting(
         Range(0.0, 0.08), "how far the transmittance departs from white towards green/blue", 0.0, 1.0)
+    tint_hue: Range = setting(
+        Range(0.0, 1.0), "where the tint lies within its tint_color: float_glass from green (0) to "
+        "blue-grey (1), grey from bluish (0) to neutral (1); bronze ignores it", 0.0, 1.0, added_later=True)
     roughness: Range = setting(Range(0.0, 0.0), "glass surface roughness; 0 = clear", 0.0, 1.0)
     slab_probability: float = probability(
         1.0, "an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, "
@@ -300,6 +312,9 @@ class PanesConfig:
         "glass held by small plates at its corners; used where an element allows it)",
         options=("box", "beaded", "patch"))
     bead_width_m: Range = setting(Range(0.01, 0.025), "how far a glazing bead laps over the glass", 0.002, 0.2)
+    patch_plate_size_m: Range = setting(
+        Range(0.05, 0.09), "side of the square plates that clamp patch-held glass at its corners",
+        0.01, 0.5, added_later=True)
     frosted_band_probability: float = probability(
         0.0, "a vertical pane carries a frosted band across its width (a separate coplanar pane of "
         "rough glass: same plane, own pane id)")
@@ -312,9 +327,13 @@ class PanesConfig:
         "sunlight in the renderer: keep it rare on sunlit windows)")
     dirt_roughness: Range = setting(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
     sticker_probability: float = probability(
-        0.0, "a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass)")
+        0.0, "a pane carries stickers: opaque decals just in front of one face (not glass)")
     sticker_count: IntRange = setting(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
-    sticker_size_m: Range = setting(Range(0.05, 0.35), "side of a sticker", 0.01, 2.0)
+    sticker_size_m: Range = setting(Range(0.05, 0.35), "width of a sticker", 0.01, 2.0)
+    sticker_aspect: Range = setting(
+        Range(0.4, 1.5), "height / width of a sticker", 0.05, 20.0, added_later=True)
+    sticker_offset_m: Range = setting(
+        Range(0.001, 0.003), "gap between a pane's stickers and its face", 0.0005, 0.05, added_later=True)
 
 
 @dataclass(frozen=True)
@@ -520,9 +539,9 @@ def _middle(value: Range) -> Range:
 
 def fixed_camera(camera: CameraConfig) -> CameraConfig:
     """The camera of `randomize.camera: false`: every pose and intrinsics range at its midpoint, the
-    aim at the pane's centre (aim_extent 0) with no turn towards a second plane, the height band of
-    the largest weight (the first on a tie). What still varies is which pane and side the camera
-    faces."""
+    aim at the pane's centre (aim_extent 0) with no turn towards a second plane and no view along
+    the glass, the height band of the largest weight (the first on a tie). What still varies is
+    which pane and side the camera faces and which floor it stands on."""
     best = max(weight for _, weight in camera.height_mode.weights)
     mode = next(name for name, weight in camera.height_mode.weights if weight == best)
     ranges = {f.name: _middle(getattr(camera, f.name)) for f in dataclasses.fields(camera)
@@ -530,4 +549,4 @@ def fixed_camera(camera: CameraConfig) -> CameraConfig:
     ranges["aim_extent"] = Range(0.0, 0.0)
     # Square on at the aimed pane: no turning towards a second plane.
     return dataclasses.replace(camera, height_mode=Choice(((mode, 1.0),)), multi_plane_probability=0.0,
-                               **ranges)
+                               along_glass_probability=0.0, **ranges)

@@ -40,7 +40,12 @@ class AtriumConfig:
     balustrade_height_m: Range = setting(Range(0.95, 1.15), "height of the glass balustrades", 0.3, 3.0)
     balustrade_pane_width_m: Range = setting(Range(0.9, 1.6), "width of one balustrade pane", 0.2, 10.0)
     handrail_probability: float = probability(0.7, "the balustrades carry a handrail on top")
+    balustrade_thickness_m: Range = setting(
+        Range(0.01, 0.02), "glass thickness of the balustrades (closed slabs)", 0.0, 0.05, added_later=True)
     roof_glazing_probability: float = probability(0.35, "a glass roof covers the void")
+    roof_lantern_probability: float = probability(
+        0.3, "a glass roof over a void at least as wide (x) as deep is a pitched lantern (else a flat "
+        "grid)", added_later=True)
     window_probability: float = probability(0.5, "the ground floor's outer walls have windows")
 
 
@@ -97,7 +102,7 @@ def build_atrium_scene(config: AtriumFamilyConfig, rng: np.random.Generator) -> 
     rail_height = spec.balustrade_height_m.sample(layout)
     pane_width = spec.balustrade_pane_width_m.sample(layout)
     handrail = bernoulli(layout, spec.handrail_probability)
-    thickness = layout.uniform(0.01, 0.02)
+    thickness = spec.balustrade_thickness_m.sample(layout)
     surfaces: list[Surface] = []
     elements: list[GlassElement] = []
     blockers: list[Box] = []
@@ -131,7 +136,7 @@ def build_atrium_scene(config: AtriumFamilyConfig, rng: np.random.Generator) -> 
     # Roof: solid, or glazed over the void (flat grid or lantern, as skylights are).
     openings = []
     if bernoulli(layout, spec.roof_glazing_probability):
-        kind = "lantern" if void_w >= void_d and bernoulli(layout, 0.3) else "grid"
+        kind = "lantern" if void_w >= void_d and bernoulli(layout, spec.roof_lantern_probability) else "grid"
         openings = [(vx0, vx1, vz0, vz1)]
         # An atrium file has no skylight section: its roof is laid out by the skylight defaults.
         roof_elements, roof_rects = ceiling_glazing(glazing, SkylightConfig(), config.panes, layout, kind,

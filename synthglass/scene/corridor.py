@@ -45,6 +45,9 @@ class CorridorConfig:
                             0.01, 5.0)
     end_doors_probability: float = probability(0.6, "glass doors close the corridor's far end")
     window_probability: float = probability(0.5, "a room has a window in its outer wall")
+    camera_in_room_probability: float = probability(
+        0.3, "the camera views a glazed room front from the room behind it (else from the corridor)",
+        added_later=True)
 
 
 @dataclass(frozen=True)
@@ -113,7 +116,8 @@ def build_corridor_scene(config: CorridorFamilyConfig, rng: np.random.Generator)
                 glazing.new_element()
                 element = glazed_wall(layout, config.panes, wall, height, glazing, budget)
             if element is not None:
-                element.side_weights = (0.3, 0.7)  # mostly seen from the corridor
+                in_room = spec.camera_in_room_probability
+                element.side_weights = (in_room, 1.0 - in_room)
                 elements.append(element)
                 budget -= len(element.panes)
                 blockers += element.solids

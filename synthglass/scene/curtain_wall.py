@@ -38,6 +38,11 @@ class CurtainWallConfig:
     rows: IntRange = setting(IntRange(1, 3), "panes above each other in a facet (coplanar)", 1, 20)
     room_depth_m: Range = setting(Range(6.0, 14.0), "depth of the room behind the wall", 2.0, 200.0)
     height_m: Range = setting(Range(3.0, 5.5), "floor to ceiling", 2.0, 50.0)
+    transom_height_fraction: Range = setting(
+        Range(0.25, 0.8), "height of each transom between a facet's rows, as a fraction of the floor "
+        "to ceiling height (one draw per transom, sorted)", 0.05, 0.95, added_later=True)
+    facade_above_m: Range = setting(
+        Range(3.0, 12.0), "height of the solid facade above the glass", 0.1, 500.0, added_later=True)
     camera_outside_probability: float = probability(
         0.35, "the camera stands outside, in front of the facade (else in the room)")
 
@@ -90,7 +95,7 @@ def build_curtain_wall_scene(config: CurtainWallFamilyConfig, rng: np.random.Gen
     mullion_depth = panes_config.frame_depth_m.sample(layout_rng)
     frame = panes_config.frame_width_m.sample(layout_rng)
     rows = spec.rows.sample(layout_rng)
-    cuts = np.sort(layout_rng.uniform(0.25, 0.8, rows - 1)) * height
+    cuts = np.sort(spec.transom_height_fraction.sample(layout_rng, rows - 1)) * height
     elements, frames_of_joints = [], []
     for i in range(count):
         wall = Wall(f"facet{i}", joints[i], directions[i], facet, height)
@@ -151,7 +156,7 @@ def build_curtain_wall_scene(config: CurtainWallFamilyConfig, rng: np.random.Gen
         Surface("north0", Rect([x_mid, height / 2, depth], _X, _Y, half_x, height / 2), palette.walls,
                 "shell"),
     ]
-    above = float(streams.layout.uniform(3.0, 12.0))
+    above = spec.facade_above_m.sample(layout_rng)
     for i in range(count):
         wall = Wall(f"facade{i}", joints[i], directions[i], facet, height + above)
         surfaces.append(Surface(f"facade{i}", wall.rect(0.0, facet, height, height + above),

@@ -37,7 +37,7 @@ def ior_for_reflectance(reflectance: float) -> float:
 def sample_glass(config: PanesConfig, rng: np.random.Generator) -> GlassMaterial:
     """One glass: a tint of the chosen hue, the IOR (or that of a reflective coating), roughness."""
     strength = config.tint_strength.sample(rng)
-    hue = rng.uniform(0.0, 1.0)
+    hue = config.tint_hue.sample(rng)
     color = config.tint_color.sample(rng)
     if color == "float_glass":  # hue 0 = green float glass, 1 = blue-grey
         tint = (1.0 - strength, 1.0 - strength * 0.3 * hue, 1.0 - strength * (0.6 - 0.5 * hue))
@@ -149,7 +149,7 @@ class Glazing:
 
     def _plates(self, wall, s0, s1, y0, y1) -> list[Box]:
         """Square plates clamping the glass near its four corners, one on each face."""
-        size = float(self.rng.uniform(0.05, 0.09))
+        size = self.config.patch_plate_size_m.sample(self.rng)
         if s1 - s0 < 3 * size or y1 - y0 < 3 * size:
             return []
         near = self.thickness / 2 + CLEARANCE
@@ -161,14 +161,15 @@ class Glazing:
         return boxes
 
     def _stickers(self, wall, s0, s1, y0, y1, pane_id: int) -> None:
-        """Non-overlapping stickers 1 to 3 mm in front of one face of the area [s0, s1] x [y0, y1]."""
+        """Non-overlapping stickers `sticker_offset_m` in front of one face of the area [s0, s1] x
+        [y0, y1]."""
         config, rng = self.config, self.rng
         placed: list[tuple[float, float, float, float]] = []
         side = 1.0 if bernoulli(rng, 0.5) else -1.0
-        offset = self.thickness / 2 + rng.uniform(0.001, 0.003)
+        offset = self.thickness / 2 + config.sticker_offset_m.sample(rng)
         for _ in range(config.sticker_count.sample(rng)):
             width = config.sticker_size_m.sample(rng)
-            height = width * rng.uniform(0.4, 1.5)
+            height = width * config.sticker_aspect.sample(rng)
             if s1 - s0 <= width or y1 - y0 <= height:
                 continue
             a, c = rng.uniform(s0, s1 - width), rng.uniform(y0, y1 - height)

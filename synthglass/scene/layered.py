@@ -37,6 +37,21 @@ class LayeredConfig:
     plinth_height_m: Range = setting(Range(0.6, 1.0), "height of a case's plinth", 0.05, 3.0)
     case_thickness_m: Range = setting(Range(0.006, 0.012), "glass thickness of a case (closed slabs)",
                                    0.0, 0.05)
+    case_yaw_jitter_rad: Range = setting(
+        Range(-0.4, 0.4), "turn of a display case away from the room's axes, in radians", -1.0, 1.0,
+        added_later=True)
+    exhibits: IntRange = setting(
+        IntRange(1, 3), "small objects side by side on a case's plinth (distractors)", 1, 20,
+        added_later=True)
+    exhibit_size_m: Range = setting(
+        Range(0.06, 0.18), "width and depth of an exhibit, drawn separately (kept within its share of "
+        "the plinth)", 0.01, 2.0, added_later=True)
+    exhibit_height_m: Range = setting(
+        Range(0.1, 0.4), "height of an exhibit (at most 0.8 of the case's glass height)", 0.01, 5.0,
+        added_later=True)
+    outer_wall_elements: Choice = setting(
+        Choice.of(window_band=0.7, door=0.3), "kinds of glass element in the room's outer walls, drawn "
+        "until panes.count is used up", options=("window_band", "door"), added_later=True)
 
 
 @dataclass(frozen=True)
@@ -96,17 +111,17 @@ def display_case(glazing: Glazing, config: LayeredConfig, rng: np.random.Generat
     return elements, plinth_box, interior
 
 
-def exhibits(rng: np.random.Generator, palette: Palette, plinth: Box, glass_height: float,
-             number: int) -> list[Surface]:
-    """One to three small objects standing side by side on a plinth (category "furniture")."""
+def exhibits(rng: np.random.Generator, config: LayeredConfig, palette: Palette, plinth: Box,
+             glass_height: float, number: int) -> list[Surface]:
+    """`config.exhibits` small objects standing side by side on a plinth (category "furniture")."""
     surfaces = []
     top = plinth.center[1] + plinth.half_extents[1]
-    count = int(rng.integers(1, 4))
+    count = config.exhibits.sample(rng)
     slot = 2 * plinth.half_extents[0] / count
     for k in range(count):
-        half = np.array([min(rng.uniform(0.03, 0.09), 0.4 * slot), 0.0, min(rng.uniform(0.03, 0.09),
-                                                                              0.8 * plinth.half_extents[2])])
-        half[1] = min(rng.uniform(0.05, 0.2), 0.4 * glass_height)
+        half = np.array([min(config.exhibit_size_m.sample(rng) / 2, 0.4 * slot), 0.0,
+                         min(config.exhibit_size_m.sample(rng) / 2, 0.8 * plinth.half_extents[2])])
+        half[1] = min(config.exhibit_height_m.sample(rng) / 2, 0.4 * glass_height)
         local = np.array([-plinth.half_extents[0] + (k + 0.5) * slot, 0.0, 0.0])
         center = plinth.center + plinth.rotation @ local
         center[1] = top + CLEARANCE + half[1]
@@ -154,7 +169,7 @@ def build_layered_scene(config: LayeredFamilyConfig, rng: np.random.Generator) -
             continue
         blocked = [keepout for element in partitions for keepout in element.keepouts + element.frames]
         for _ in range(8):
-            yaw = float(layout.choice([0.0, np.pi / 2]) + layout.uniform(-0.4, 0.4))
+            yaw = float(layout.choice([0.0, np.pi / 2]) + spec.case_yaw_jitter_rad.sample(layout))
             base = np.array([layout.uniform(reach + 0.2, width - reach - 0.2), 0.0,
                              layout.uniform(reach + 0.2, depth - reach - 0.2)])
             footprint = Box(base + [0.0, 1.0, 0.0], yaw_rotation(yaw), [size[0] / 2 + 0.5, 1.0,
@@ -169,10 +184,10 @@ def build_layered_scene(config: LayeredFamilyConfig, rng: np.random.Generator) -
         keepouts.append(footprint)
         surfaces.append(Surface(f"plinth{number}", plinth, palette.wood, "shell"))
         if config.randomize.distractors and config.furniture.enabled:
-            surfaces += exhibits(streams.distractors, palette, plinth, size[2], number)
+            surfaces += exhibits(streams.distractors, spec, palette, plinth, size[2], number)
 
-    windows = Choice.of(window_band=0.7, door=0.3)
-    elements = build_elements(layout, glazing, width, depth, height, walls, windows, slots, elements)
+    elements = build_elements(layout, glazing, width, depth, height, walls, spec.outer_wall_elements, slots,
+                              elements)
     surfaces = room_shell(width, depth, height, walls, elements, palette) + surfaces
     site = room_site(width, depth, height, elements, surfaces, config, streams.exterior)
     site.obstacles += [Box(k.center, k.rotation, k.half_extents - [0.3, 0.0, 0.3]) for k in keepouts]

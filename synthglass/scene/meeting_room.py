@@ -38,6 +38,12 @@ class MeetingRoomConfig:
         0.5, "glass sides meet at a corner post (else butt-jointed glass)")
     own_ceiling_probability: float = probability(
         0.3, "a box has its own solid ceiling below the room's")
+    own_ceiling_height_m: Range = setting(
+        Range(2.4, 50.0), "height of a box's own ceiling (at most the room's less 0.4 m; a box gets "
+        "one only in a room more than 0.5 m higher than lo)", 2.0, 50.0, added_later=True)
+    outer_wall_elements: Choice = setting(
+        Choice.of(window_band=0.8, door=0.2), "kinds of glass element in the room's outer walls, drawn "
+        "until panes.count is used up", options=("window_band", "door"), added_later=True)
 
 
 @dataclass(frozen=True)
@@ -57,8 +63,9 @@ def glass_box(rng: np.random.Generator, config: FamilyConfig, spec: MeetingRoomC
     style = PartitionStyle.sample(rng, config.panes)
     post = bernoulli(rng, spec.corner_post_probability)
     inset = style.frame_depth / 2 + CLEARANCE + (0.02 if post else 0.0)
-    own_ceiling = bernoulli(rng, spec.own_ceiling_probability) and room_height > 2.9
-    top = rng.uniform(2.4, room_height - 0.4) if own_ceiling else room_height
+    lowest, highest = spec.own_ceiling_height_m.lo, spec.own_ceiling_height_m.hi
+    own_ceiling = bernoulli(rng, spec.own_ceiling_probability) and room_height > lowest + 0.5
+    top = rng.uniform(lowest, min(highest, room_height - 0.4)) if own_ceiling else room_height
     corners = [np.array([x0, 0.0, z0]), np.array([x0 + width, 0.0, z0]),
                np.array([x0 + width, 0.0, z0 + depth]), np.array([x0, 0.0, z0 + depth])]
     glass_sides = spec.glass_sides.sample(rng)
@@ -127,9 +134,8 @@ def build_meeting_room_scene(config: MeetingRoomFamilyConfig, rng: np.random.Gen
         lamp_areas += box[2]
         keepouts += box[3]
         lamp_avoid += box[4]
-    windows = Choice.of(window_band=0.8, door=0.2)
-    elements = build_elements(layout, glazing, width, depth, height, walls, windows, WallSlots(walls),
-                              elements)
+    elements = build_elements(layout, glazing, width, depth, height, walls, spec.outer_wall_elements,
+                              WallSlots(walls), elements)
     surfaces = room_shell(width, depth, height, walls, elements, palette) + surfaces
     site = room_site(width, depth, height, elements, surfaces, config, streams.exterior)
     site.lamp_areas = [LampArea(0.0, width, 0.0, depth, height)] + lamp_areas

@@ -208,7 +208,7 @@ def window_band(rng, config: PanesConfig, wall: Wall, slots: WallSlots, glazing:
               wall.box(s0, s0 + frame, gy0, gy1, n0, n1), wall.box(s1 - frame, s1, gy0, gy1, n0, n1)]
     rows = [(gy0, gy1)]
     if transom:
-        middle = gy0 + (gy1 - gy0) * rng.uniform(0.55, 0.75)
+        middle = gy0 + (gy1 - gy0) * config.window_transom_height_fraction.sample(rng)
         rows = [(gy0, middle - mullion / 2), (middle + mullion / 2, gy1)]
     element_panes = []
     for column in range(columns):
@@ -264,7 +264,7 @@ def door_leaves(rng, config: PanesConfig, wall: Wall, s0: float, leaves: int, wi
     """Framed glass door leaves side by side from s0 on the floor (kick rails, pull handles on
     `sides`): (panes, frames, (s0, s1, frame width, kick rail height))."""
     frame, depth = config.frame_width_m.sample(rng), config.frame_depth_m.sample(rng)
-    kick = rng.uniform(0.05, 0.25)
+    kick = config.door_kick_rail_m.sample(rng)
     total = 2 * frame + leaves * width + (leaves - 1) * frame
     s1 = s0 + total
     n0, n1 = -depth / 2, depth / 2
@@ -386,19 +386,20 @@ def glazed_wall(rng, config: PanesConfig, wall: Wall, height: float, glazing: Gl
 
 def partition(rng, config: PanesConfig, width: float, depth: float, height: float, slots: WallSlots,
               glazing: Glazing, max_panes: int, across_x: bool | None = None,
-              positions: tuple[float, float] = (0.35, 0.65)) -> GlassElement | None:
+              positions: tuple[float, float] | None = None) -> GlassElement | None:
     """A floor-to-ceiling glass wall across the room (plane z = const or x = const) whose ends
     land on solid stretches of the side walls; `positions` bounds where, as fractions of the room
-    extent across it (None: either orientation)."""
+    extent across it (None: `panes.partition_position`); across_x None: either orientation."""
     if across_x is None:
         across_x = bernoulli(rng, 0.5)  # True: plane z = c spanning x; False: plane x = c spanning z
     span, room_extent = (width, depth) if across_x else (depth, width)
     if room_extent < 3.0:
         return None
     walls = {wall.name: wall for wall in slots.walls}
+    lo, hi = positions or (config.partition_position.lo, config.partition_position.hi)
     position = None
     for _ in range(6):  # its ends must not land on a window or door of the side walls
-        candidate = rng.uniform(*positions) * room_extent
+        candidate = rng.uniform(lo, hi) * room_extent  # draws even where lo == hi, unlike Range.sample
         ends = (("east", candidate), ("west", depth - candidate)) if across_x else \
                (("south", candidate), ("north", width - candidate))
         if all(any(a <= s - 0.3 <= b for a, b in slots.free(walls[name], 0.6)) for name, s in ends):

@@ -39,6 +39,12 @@ class SkylightConfig:
     well_depth_m: Range = setting(Range(0.1, 0.6), "depth of the shaft between ceiling and glass", 0.0, 5.0)
     panes_per_side: IntRange = setting(IntRange(1, 3), "panes along each side of an opening", 1, 20)
     lantern_pitch_deg: Range = setting(Range(5.0, 30.0), "slope of a lantern's glass", 1.0, 60.0)
+    glass_ceiling_margin_m: Range = setting(
+        Range(0.5, 1.5), "solid ceiling between a glass ceiling and the walls (along x and along z, "
+        "drawn separately)", 0.1, 20.0, added_later=True)
+    outer_wall_elements: Choice = setting(
+        Choice.of(window_band=0.8, door=0.2), "kinds of glass element in the room's outer walls, drawn "
+        "until panes.count is used up", options=("window_band", "door"), added_later=True)
 
 
 @dataclass(frozen=True)
@@ -155,7 +161,7 @@ def ceiling_glazing(glazing: Glazing, spec: SkylightConfig, panes: PanesConfig, 
 def _openings(rng: np.random.Generator, spec: SkylightConfig, kind: str, width: float, depth: float):
     """Disjoint (x0, x1, z0, z1) ceiling openings at least 0.5 m from the walls and each other."""
     if kind == "glass_ceiling":
-        mx, mz = rng.uniform(0.5, 1.5, 2)
+        mx, mz = spec.glass_ceiling_margin_m.sample(rng, 2)
         return [(mx, width - mx, mz, depth - mz)]
     count = 1 if kind == "lantern" else spec.openings.sample(rng)
     openings = []
@@ -181,8 +187,7 @@ def build_skylight_scene(config: SkylightFamilyConfig, rng: np.random.Generator)
     openings = _openings(layout, spec, kind, width, depth)
     elements, rects = ceiling_glazing(glazing, spec, config.panes, layout, kind, openings, height, "skylight")
     walls = room_walls(width, depth, height)
-    elements = build_elements(layout, glazing, width, depth, height, walls, Choice.of(window_band=0.8,
-                                                                                      door=0.2),
+    elements = build_elements(layout, glazing, width, depth, height, walls, spec.outer_wall_elements,
                               WallSlots(walls), elements)
     surfaces = [s for s in room_shell(width, depth, height, walls, elements, palette) if s.name != "ceiling0"]
     surfaces += [Surface(f"ceiling{i}", rect, palette.ceiling, "shell")

@@ -43,6 +43,17 @@ class StairConfig:
     hall_width_m: Range = setting(Range(12.0, 22.0), "hall extent across the runs (x)", 6.0, 200.0)
     hall_depth_m: Range = setting(Range(18.0, 30.0), "hall extent along the runs (z)", 8.0, 200.0)
     upper_height_m: Range = setting(Range(3.0, 4.0), "floor to ceiling on the upper level", 2.0, 20.0)
+    mezzanine_edge_fraction: Range = setting(
+        Range(0.45, 0.6), "where the mezzanine's front edge lies, as a fraction of the hall depth (kept "
+        "4 m past the runs' foot and 4 m from the back wall)", 0.05, 0.95, added_later=True)
+    run_gap_m: Range = setting(
+        Range(0.3, 1.2), "extra space between two runs side by side (beyond 0.6 m between their "
+        "balustrades)", 0.0, 20.0, added_later=True)
+    balustrade_thickness_m: Range = setting(
+        Range(0.01, 0.015), "glass thickness of the balustrades (closed slabs)", 0.0, 0.05,
+        added_later=True)
+    window_probability: float = probability(
+        0.3, "an outer wall (east, west or south) of the lower level has a window band", added_later=True)
 
 
 @dataclass(frozen=True)
@@ -132,17 +143,17 @@ def build_stair_scene(config: StairFamilyConfig, rng: np.random.Generator) -> Sc
     kind = spec.kind.sample(layout)
     incline = np.radians(spec.incline_deg.sample(layout))
     run = rise / np.tan(incline)
-    z_top = min(depth - 4.0, max(run + 4.0, layout.uniform(0.45, 0.6) * depth))
+    z_top = min(depth - 4.0, max(run + 4.0, spec.mezzanine_edge_fraction.sample(layout) * depth))
     z_start = z_top - run
     run_width = spec.width_m.sample(layout)
     tilt = np.radians(spec.tilt_deg.sample(layout))
     pair = bernoulli(layout, spec.pair_probability)
-    gap = layout.uniform(0.3, 1.2)
+    gap = spec.run_gap_m.sample(layout)
     x_first = layout.uniform(3.0, width - 3.0 - (2 * run_width + gap + 0.6 if pair else run_width))
     centers = [x_first + run_width / 2]
     if pair:
         centers.append(centers[0] + run_width + 0.6 + gap)
-    glazing.new_element(slab=True, thickness=layout.uniform(0.01, 0.015))
+    glazing.new_element(slab=True, thickness=spec.balustrade_thickness_m.sample(layout))
     elements, surfaces, runs = [], [], []
     for number, x in enumerate(centers):
         new, run_surfaces, bounds = _run(glazing, spec, layout, kind, x, z_start, run, rise, run_width, tilt,
@@ -167,7 +178,7 @@ def build_stair_scene(config: StairFamilyConfig, rng: np.random.Generator) -> Sc
     walls = room_walls(width, depth, height)
     slots = WallSlots(walls)
     for wall in walls:
-        if wall.name in ("east", "west", "south") and bernoulli(layout, 0.3):
+        if wall.name in ("east", "west", "south") and bernoulli(layout, spec.window_probability):
             glazing.new_element(slab=False)
             window = window_band(layout, config.panes, wall, slots, glazing, 6, min(rise - _SLAB, height))
             if window is not None:
