@@ -194,6 +194,9 @@ class CameraConfig:
     oblique_angle_deg: Range = setting(
         Range(-55.0, 55.0), "horizontal angle between the aimed glass's normal and the line from the "
         "camera to the aim point (0 = square on)", -85.0, 85.0)
+    overhead_offset_heading_deg: Range = setting(
+        Range(-180.0, 180.0), "under ceiling-like glass: the heading (from +z towards +x) in which the "
+        "camera stands off from below the aim point, by the oblique angle", -360.0, 360.0, added_later=True)
     yaw_jitter_deg: Range = setting(
         Range(-15.0, 15.0), "horizontal turn of the optical axis away from the aim point", -90.0, 90.0)
     pitch_handheld_deg: Range = setting(
@@ -327,7 +330,7 @@ class PanesConfig:
         "sunlight in the renderer: keep it rare on sunlit windows)")
     dirt_roughness: Range = setting(Range(0.003, 0.03), "roughness of a dirty pane", 0.0, 1.0)
     sticker_probability: float = probability(
-        0.0, "a pane carries stickers: opaque decals just in front of one face (not glass)")
+        0.0, "a pane carries stickers: opaque decals just off one face (not glass)")
     sticker_count: IntRange = setting(IntRange(1, 4), "stickers on a pane that has them", 1, 50)
     sticker_size_m: Range = setting(Range(0.05, 0.35), "width of a sticker", 0.01, 2.0)
     sticker_aspect: Range = setting(

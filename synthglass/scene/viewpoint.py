@@ -327,7 +327,9 @@ def place_camera(config: CameraConfig, rng: np.random.Generator, areas: list[Are
                 continue  # the two points do not fit side by side in the image
             candidates = check.areas_at(origin, camera_height)
         else:  # ceiling-like glass: stand below it (or above a glass floor), off to one side
-            turn = rng.uniform(-np.pi, np.pi)
+            heading_range = config.overhead_offset_heading_deg
+            # Drawn in radians, and also where fixed, so that the later draws do not shift.
+            turn = rng.uniform(np.radians(heading_range.lo), np.radians(heading_range.hi))
             candidates = check.areas_at(aim, camera_height)
             origin = aim.copy()
         if not candidates:

@@ -26,6 +26,9 @@ camera:
   # horizontal angle between the aimed glass's normal and the line from the camera to the aim point
   # (0 = square on)
   oblique_angle_deg: [-55.0, 55.0]
+  # under ceiling-like glass: the heading (from +z towards +x) in which the camera stands off from
+  # below the aim point, by the oblique angle
+  overhead_offset_heading_deg: [-180.0, 180.0]
   # horizontal turn of the optical axis away from the aim point
   yaw_jitter_deg: [-15.0, 15.0]
   # elevation of the optical axis above horizontal, handheld
@@ -90,16 +93,22 @@ panes:
   # a tall window band is split by a transom into an upper and a lower row (coplanar) (probability
   # in [0, 1])
   window_transom_probability: 0.2
+  # height of a transom's middle above the band's glass bottom, as a fraction of the glass height
+  window_transom_height_fraction: [0.55, 0.75]
   # leaves of a glass door
   door_leaves: [1, 2]
   # width of one door leaf
   door_width_m: [0.8, 1.1]
   # height of a door leaf (clipped below the ceiling)
   door_height_m: [2.0, 2.4]
+  # height of the solid rail at the foot of a glass door leaf
+  door_kick_rail_m: [0.05, 0.25]
   # panes side by side in a partition
   partition_panes: [2, 6]
   # width of one partition pane
   partition_pane_width_m: [0.8, 1.6]
+  # where a partition across the room stands, as a fraction of the room's extent across it
+  partition_position: [0.35, 0.65]
   # partition panes are butt-jointed without mullions (probability in [0, 1])
   partition_frameless_probability: 0.3
   # a partition stands on a solid base instead of reaching the floor (probability in [0, 1])
@@ -120,6 +129,9 @@ panes:
   ior: [1.45, 1.55]
   # how far the transmittance departs from white towards green/blue
   tint_strength: [0.0, 0.08]
+  # where the tint lies within its tint_color: float_glass from green (0) to blue-grey (1), grey
+  # from bluish (0) to neutral (1); bronze ignores it
+  tint_hue: [0.0, 1.0]
   # glass surface roughness; 0 = clear
   roughness: 0.0
   # an element whose thickness_m is > 0 is a closed slab (dielectric) of that thickness, else a thin
@@ -138,6 +150,8 @@ panes:
   frame_profile: {box: 1.0}
   # how far a glazing bead laps over the glass
   bead_width_m: [0.01, 0.025]
+  # side of the square plates that clamp patch-held glass at its corners
+  patch_plate_size_m: [0.05, 0.09]
   # a vertical pane carries a frosted band across its width (a separate coplanar pane of rough
   # glass: same plane, own pane id) (probability in [0, 1])
   frosted_band_probability: 0.0
@@ -152,13 +166,16 @@ panes:
   dirt_probability: 0.0
   # roughness of a dirty pane
   dirt_roughness: [0.003, 0.03]
-  # a pane carries stickers: opaque decals 1 to 3 mm in front of one face (not glass) (probability
-  # in [0, 1])
+  # a pane carries stickers: opaque decals just off one face (not glass) (probability in [0, 1])
   sticker_probability: 0.0
   # stickers on a pane that has them
   sticker_count: [1, 4]
-  # side of a sticker
+  # width of a sticker
   sticker_size_m: [0.05, 0.35]
+  # height / width of a sticker
+  sticker_aspect: [0.4, 1.5]
+  # gap between a pane's stickers and its face
+  sticker_offset_m: [0.001, 0.003]
 
 # lights and exposure
 lighting:
