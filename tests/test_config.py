@@ -112,6 +112,12 @@ def test_partial_file_keeps_defaults_and_scalars_are_fixed(tmp_path):
         ("family: f\ncamera:\n  multi_plane_min: [1, 3]\n", "camera.multi_plane_min", "[1, 3]"),
         ("family: f\ncamera:\n  multi_plane_probability: 2\n", "camera.multi_plane_probability", "2"),
         ("family: f\nbuilder: corridor\ncorridor:\n  setback_m: [0.2, 9]\n", "corridor.setback_m", "9"),
+        ("family: f\npanes:\n  door_kick_rail_m: 1.5\n", "panes.door_kick_rail_m", "1.5"),
+        ("family: f\ncamera:\n  overhead_offset_heading_deg: [0, 400]\n",
+         "camera.overhead_offset_heading_deg", "400"),
+        ("family: f\nbuilder: skylight\nskylight:\n  glass_ceiling_margin_m: 0.05\n",
+         "skylight.glass_ceiling_margin_m", "0.05"),
+        ("family: f\nbuilder: layered\nlayered:\n  exhibits: [0, 2]\n", "layered.exhibits", "[0, 2]"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, value):
@@ -202,6 +208,11 @@ def test_a_section_the_builder_does_not_read_is_an_error(tmp_path):
         ("family: f\nbuilder: layered\nlayered:\n  layers: [2, 9]\n", "layered.layers"),
         ("family: f\nrandomize:\n  lighting: 0\n", "randomize.lighting"),
         ("family: f\npanes:\n  frame_profile: {round: 1}\n", "panes.frame_profile.round"),
+        ("family: f\nbuilder: meeting_room\nmeeting_room:\n  outer_wall_elements: {partition: 1}\n",
+         "meeting_room.outer_wall_elements.partition"),
+        ("family: f\nbuilder: curtain_wall\ncurtain_wall:\n  transom_height_fraction: [0.2, 1.5]\n",
+         "curtain_wall.transom_height_fraction"),
+        ("family: f\nbuilder: stair\nstair:\n  window_probability: -0.1\n", "stair.window_probability"),
     ],
 )
 def test_bad_layout_values_name_file_and_key(tmp_path, text, key):
@@ -241,3 +252,7 @@ def test_fixed_camera_puts_every_range_at_its_midpoint():
     assert fixed.aim_extent == Range(0.0, 0.0)
     assert fixed.height_mode.options == ("handheld",)
     assert fixed.fov_x_deg == camera.fov_x_deg  # already fixed at the real camera's
+    assert fixed.overhead_offset_heading_deg == Range(0.0, 0.0)
+    # Square on: never along the glass, even where the family often looks along it.
+    corridor = load_family(SCENES / "corridor.yaml").camera
+    assert corridor.along_glass_probability > 0 and fixed_camera(corridor).along_glass_probability == 0.0

@@ -388,6 +388,77 @@ def test_slab_families_use_closed_slabs_only_indoors(configs, scenes):
         assert all(p.thickness == 0 for scene in scenes[name] for p in scene.panes)
 
 
+# ----------------------------------------------------------------------------- configured layouts
+
+
+def built(name: str, overrides: list[str], count: int = 3) -> list:
+    config = load_family(SCENES / f"{name}.yaml", overrides)
+    return [build_scene(config, scene_rng(8, index)) for index in range(count)]
+
+
+def surfaces_named(scene, prefix: str) -> dict:
+    return {s.name: s.shape for s in scene.surfaces if s.name.startswith(prefix)}
+
+
+def test_a_configured_glass_ceiling_margin_reaches_the_well():
+    for scene in built("skylight", ["skylight.kind=glass_ceiling", "skylight.glass_ceiling_margin_m=0.8"]):
+        width, depth, _ = scene.info["room_size_m"]
+        wells = surfaces_named(scene, "well")  # the walls at z0, z1, x0 and x1 of the one opening
+        assert [wells[f"well{i}"].center[k] for i, k in ((0, 2), (1, 2), (2, 0), (3, 0))] == pytest.approx(
+            [0.8, depth - 0.8, 0.8, width - 0.8])
+
+
+def test_configured_curtain_wall_transoms_and_facade_reach_the_scene():
+    overrides = ["curtain_wall.rows=2", "curtain_wall.transom_height_fraction=0.5",
+                 "curtain_wall.facade_above_m=5", "panes.mullion_width_m=0.05"]
+    for scene in built("curtain_wall", overrides):
+        height = scene.info["room_size_m"][2]
+        assert all(rect.half_v == pytest.approx(2.5) for rect in surfaces_named(scene, "facade").values())
+        tops = [p.rect.center[1] + p.rect.half_v for p in scene.panes]
+        bottoms = [p.rect.center[1] - p.rect.half_v for p in scene.panes]
+        assert any(top == pytest.approx(height / 2 - 0.025) for top in tops)
+        assert any(bottom == pytest.approx(height / 2 + 0.025) for bottom in bottoms)
+
+
+def test_a_configured_meeting_room_ceiling_height_reaches_the_boxes():
+    overrides = ["room.height_m=3.4", "meeting_room.own_ceiling_probability=1",
+                 "meeting_room.own_ceiling_height_m=2.6"]
+    ceilings = [rect for scene in built("meeting_room", overrides)
+                for name, rect in surfaces_named(scene, "box").items() if name.endswith("_ceiling")]
+    assert ceilings and all(rect.center[1] == pytest.approx(2.6) for rect in ceilings)
+
+
+def test_configured_exhibits_reach_the_display_cases():
+    overrides = ["layered.display_cases=1", "layered.exhibits=2", "layered.exhibit_size_m=0.1",
+                 "layered.exhibit_height_m=0.2"]
+    exhibits = [box for scene in built("layered", overrides, 4)
+                for box in surfaces_named(scene, "exhibit").values()]
+    assert exhibits and len(exhibits) % 2 == 0
+    assert all(box.half_extents == pytest.approx([0.05, 0.1, 0.05]) for box in exhibits)
+
+
+def test_configured_stair_glass_and_windows_reach_the_scene():
+    for scene in built("stair", ["stair.window_probability=0", "stair.balustrade_thickness_m=0.012"]):
+        assert {p.kind for p in scene.panes} == {"balustrade"}
+        assert all(p.thickness == 0.012 for p in scene.panes)
+
+
+def test_a_configured_overhead_heading_places_the_camera_under_ceiling_glass():
+    overrides = ["camera.aim_extent=0", "camera.oblique_angle_deg=30",
+                 "camera.overhead_offset_heading_deg=90", "camera.multi_plane_probability=0",
+                 "skylight.kind=glass_ceiling"]
+    checked = 0
+    for scene in built("skylight", overrides, 6):
+        if scene.info["camera_fallback"] or scene.info["target_element"] != "skylight":
+            continue
+        pane = next(p for p in scene.panes if p.id == scene.info["target_pane_id"])
+        offset = scene.camera.origin - pane.rect.center  # towards +x (heading 90), by the oblique angle
+        assert offset[2] == pytest.approx(0.0, abs=1e-9)
+        assert offset[0] == pytest.approx(-offset[1] * np.tan(np.radians(30.0)))
+        checked += 1
+    assert checked
+
+
 # ----------------------------------------------------------------------------- bad files
 
 

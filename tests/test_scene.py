@@ -342,6 +342,29 @@ def test_close_range_cameras_still_see_glass(config):
             assert 0.07 <= scene.info["distance_to_glass_m"] <= 0.3
 
 
+def test_configured_sticker_shape_and_gap_reach_the_scene():
+    config = load_family(DEFAULT, ["panes.sticker_probability=1", "panes.sticker_size_m=0.1",
+                                   "panes.sticker_aspect=2.5", "panes.sticker_offset_m=0.004"])
+    decals = 0
+    for index in range(3):
+        scene = build_scene(config, scene_rng(4, index))
+        for decal in (s for s in scene.surfaces if s.category == "decal"):
+            rect = decal.shape
+            assert (rect.half_u, rect.half_v) == pytest.approx((0.05, 0.125))
+            gaps = [abs((rect.center - p.rect.center) @ p.rect.normal) - p.thickness / 2 for p in scene.panes
+                    if abs(abs(rect.normal @ p.rect.normal) - 1.0) < 1e-9]
+            assert any(gap == pytest.approx(0.004) for gap in gaps)
+            decals += 1
+    assert decals
+
+
+def test_a_configured_range_out_of_its_bounds_is_a_one_line_error_naming_the_key():
+    with pytest.raises(UserError) as caught:
+        load_family(DEFAULT, ["panes.sticker_aspect=[0.4, 30]"])
+    message = str(caught.value)
+    assert "panes.sticker_aspect" in message and "30" in message and "\n" not in message
+
+
 def test_split_wall_covers_the_wall_minus_openings_exactly():
     openings = [(1.0, 2.0, 0.8, 2.0), (3.0, 4.5, 0.0, 2.2), (5.0, 6.0, 0.5, 3.0)]
     pieces = split_wall(7.0, 3.0, openings)
