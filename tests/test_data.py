@@ -12,7 +12,7 @@ import pytest
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from synthglass.data import splits
+from synthglass.formats import splits
 from synthglass.data.datasets import GS3DDataset, NativeDataset
 from synthglass.data.mixture import MixtureDataset
 from synthglass.data.transforms import evaluation_transform, training_transform

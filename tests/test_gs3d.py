@@ -13,7 +13,7 @@ from PIL import Image
 
 from synthglass import cli
 from synthglass.data.schema import sample_from_gs3d, sample_from_native
-from synthglass.data.splits import gs3d_split
+from synthglass.formats.splits import gs3d_split
 from synthglass.errors import DataError, UserError
 from synthglass.formats import gs3d, native
 from tests.examples import example_sample

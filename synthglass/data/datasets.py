@@ -24,9 +24,9 @@ from torch.utils.data import Dataset
 from synthglass.data.cache import FrameCache
 from synthglass.data.sample_cache import SampleCache, split_resize
 from synthglass.data.schema import sample_from_gs3d, sample_from_native
-from synthglass.data.splits import gs3d_split
 from synthglass.errors import DataError
 from synthglass.formats import gs3d, native
+from synthglass.formats.splits import gs3d_split
 
 log = logging.getLogger(__name__)
 
@@ -130,7 +130,7 @@ class NativeDataset(_SampleDataset):
 
 class GS3DDataset(_SampleDataset):
     """Frames of a GS3D root: `split` "train", "val" (whole training sequences held out, see
-    data.splits) or "test", or an explicit list of frame names "split/sequence/frame".
+    formats.splits) or "test", or an explicit list of frame names "split/sequence/frame".
     `cache_dir`: keep parsed frames there (data.cache.FrameCache), which makes every epoch after
     the first several times faster for frames at the real data's size."""
 

@@ -1,8 +1,9 @@
 """The datasets and loaders of a run, built from the config's `data` section.
 
-Splits (`synthglass.data.splits`): native runs by the split key of the sample index (the same
-test set as their GS3D export), GS3D roots by their train/ and test/ folders with validation
-carved from whole training sequences. Training reads only train splits, validation only val
+Splits: the rule is `synthglass.formats.splits` (native runs by the split key of the sample
+index, the same test set as their GS3D export; GS3D roots by their train/ and test/ folders with
+validation carved from whole training sequences; the subsets of `real_fraction`, `max_samples`
+and `max_val_samples`). Training reads only train splits, validation only val
 splits; nothing here reads a test split except `evaluation_dataset(split="test")`, which the
 eval command calls.
 
@@ -18,21 +19,19 @@ counts, and not on whether the run was resumed.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from synthglass.data import splits as data_splits
 from synthglass.data.datasets import GS3DDataset, NativeDataset
 from synthglass.data.mixture import MixtureDataset, block_counts
 from synthglass.data.transforms import Compose, Normalize, PhotometricJitter, RandomFlip, Resize
 from synthglass.engine.train_config import DataSection, SourceSection
 from synthglass.errors import DataError, UserError
 from synthglass.formats import gs3d, jsonio, native
-from synthglass.formats.splits import unit_hash
+from synthglass.formats.splits import gs3d_split, native_split, split_members
 
 
 def check_source_exists(source: SourceSection, origin: str) -> None:
@@ -46,29 +45,6 @@ def check_source_exists(source: SourceSection, origin: str) -> None:
                         f"GS3D root){hint}")
     if source.kind == "native" and not native.list_samples(root):
         raise UserError(f"{origin}: data source {source.label!r}: {root} holds no finished samples{hint}")
-
-
-def _subset(members: list, keys: list[str], count: int) -> list:
-    """The `count` members with the smallest hash keys, in their original order (nested: a
-    smaller count is a subset of a larger one)."""
-    ranked = sorted(range(len(members)), key=lambda i: (unit_hash(keys[i]), keys[i]))[:count]
-    return [members[i] for i in sorted(ranked)]
-
-
-def _fraction_count(fraction: float, total: int) -> int:
-    """ceil(fraction x total), at least 1; 1e-9 keeps 0.7 x 10 at 7, not 8."""
-    return max(1, math.ceil(fraction * total - 1e-9))
-
-
-def _real_fraction_subset(names: list[str], fraction: float, unit: str) -> list[str]:
-    if fraction >= 1.0:
-        return names
-    if unit == "frame":
-        return _subset(names, [f"synthglass-real-fraction/{n}" for n in names], _fraction_count(fraction, len(names)))
-    sequences = sorted({gs3d.sequence_of(name) for name in names})
-    kept = set(_subset(sequences, [f"synthglass-real-fraction/{s}" for s in sequences],
-                       _fraction_count(fraction, len(sequences))))
-    return [name for name in names if gs3d.sequence_of(name) in kept]
 
 
 @dataclass
@@ -86,19 +62,12 @@ class SourceSplit:
 
 
 def source_split(source: SourceSection, data: DataSection) -> SourceSplit:
-    """The split of one source after `real_fraction`, `max_samples` and `max_val_samples`."""
-    if source.kind == "native":
-        record = data_splits.native_split(source.root, data.native_test_fraction, data.val_fraction)
-        train = record["train"]
-    else:
-        record = data_splits.gs3d_split(source.root, data.val_fraction)
-        train = _real_fraction_subset(record["train"], data.real_fraction, data.real_fraction_unit)
-    val, test = record["val"], record["test"]
-    if data.max_samples is not None and len(train) > data.max_samples:
-        train = _subset(train, [f"synthglass-subset/{m}" for m in train], data.max_samples)
-    if data.max_val_samples is not None and len(val) > data.max_val_samples:
-        val = _subset(val, [f"synthglass-subset/{m}" for m in val], data.max_val_samples)
-    return SourceSplit(source, train, val, test)
+    """The split of one source after `real_fraction`, `max_samples` and `max_val_samples`
+    (the rule: `formats.splits.split_members`)."""
+    members = split_members(source.kind, source.root, data.native_test_fraction, data.val_fraction,
+                            data.real_fraction, data.real_fraction_unit, data.max_samples,
+                            data.max_val_samples)
+    return SourceSplit(source, members["train"], members["val"], members["test"])
 
 
 def _dataset(source: SourceSection, members: list, transform, seed: int, data: DataSection,
@@ -266,10 +235,10 @@ def evaluation_dataset(kind: str, root: Path, split: str, width: int, height: in
         if split == "all":
             members = native.list_samples(root)
         else:
-            members = data_splits.native_split(root, native_test_fraction, val_fraction)[split]
+            members = native_split(root, native_test_fraction, val_fraction)[split]
         groups = [_native_family(root, index) for index in members]
         return NativeDataset(root, indices=members, transform=transform, source="native"), groups
-    record = data_splits.gs3d_split(root, val_fraction)
+    record = gs3d_split(root, val_fraction)
     members = record["train"] + record["val"] + record["test"] if split == "all" else record[split]
     return GS3DDataset(root, names=members, transform=transform, source="gs3d"), [gs3d.sequence_of(n) for n in members]
 
