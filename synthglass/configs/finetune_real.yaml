@@ -9,7 +9,7 @@
 # Override any field with --set dotted.key=value, e.g. --set data.real_fraction=0.25.
 #
 # Project choices (not in the paper): batch size 4 per GPU, weight decay 0.01, gradient clipping
-# at norm 1.0; validation = whole training sequences held out (10 %, data.splits), which drive
+# at norm 1.0; validation = whole training sequences held out (10 %, formats.splits), which drive
 # the scheduler and best.pt through the validation total loss (val/loss); test/ is never read
 # by training (synthglass eval reads it).
 description: MonoGlass3D fine-tuning on real GS3D data (paper settings)
