@@ -3,10 +3,13 @@
 A config is a tree of dataclasses. Each field is declared with `setting(default, doc, ...)` (a
 nested dataclass with `section(cls, doc)`): its docstring, allowed bounds or options and the
 marks `identity.py` reads live in the field's metadata, readable at run time (`field_doc`,
-`documented_yaml`). `parse_dataclass` turns parsed YAML into the dataclasses; every problem is a
-`ConfigError` at a key path, which a loader turns into a one-line `UserError` naming the file
-(or the `--set` that caused it), the key path, the value and what is allowed. Unknown keys are
-errors; missing keys keep their defaults.
+`documented_yaml`, which writes each field's bounds beside its docstring). A bound is declared on
+its field and checked on parsing (of a list of numbers, on every item); a dataclass's
+`__post_init__` keeps only the rules that are not a field's range (one field against another, a
+multiple of 14), raising `FieldError` to name the key. `parse_dataclass` turns parsed YAML into
+the dataclasses; every problem is a `ConfigError` at a key path, which a loader turns into a
+one-line `UserError` naming the file (or the `--set` that caused it), the key path, the value and
+what is allowed. Unknown keys are errors; missing keys keep their defaults.
 
 Numbers: PyYAML reads `1e-3` (an exponent without a dot) as text; every number field reads
 numeric text as the number it spells, so `--set optim.lr=1e-4` and `exterior.buildings: 1e3`
@@ -42,10 +45,10 @@ import yaml
 from synthglass.errors import UserError
 
 __all__ = [
-    "ConfigError", "apply_override", "apply_overrides", "check_bounds", "documented_yaml",
-    "dotted_overrides", "field_doc", "field_docs", "is_section", "load_yaml", "number",
-    "parse_dataclass", "parse_override", "parse_value", "section", "setting", "show",
-    "strip_optional", "to_plain",
+    "ConfigError", "FieldError", "apply_override", "apply_overrides", "bounds_of", "bounds_text",
+    "check_bounds", "documented_yaml", "dotted_overrides", "field_doc", "field_docs", "is_section",
+    "load_yaml", "number", "out_of_bounds", "parse_dataclass", "parse_override", "parse_value",
+    "section", "setting", "show", "strip_optional", "to_plain",
 ]
 
 _NUMERIC_TEXT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
@@ -60,13 +63,26 @@ class ConfigError(Exception):
         self.message = message
 
 
+class FieldError(ValueError):
+    """A rule of a dataclass's `__post_init__` broken by field `name` (the rules that are not the
+    field's own bounds: one field against another); parsing names the key path,
+    `<key> = <value>: <rule>`."""
+
+    def __init__(self, name: str, value, rule: str):
+        super().__init__(f"{name} = {show(value)}: {rule}")
+        self.name, self.value, self.rule = name, value, rule
+
+
 # ----------------------------------------------------------------------------- declaring fields
 
 
-def setting(default=dataclasses.MISSING, doc: str = "", lo=None, hi=None, *, options=None,
-            run_only: bool = False, resumable: bool = False, added_later: bool = False):
+def setting(default=dataclasses.MISSING, doc: str = "", lo=None, hi=None, *, lo_open: bool = False,
+            hi_open: bool = False, options=None, run_only: bool = False, resumable: bool = False,
+            added_later: bool = False):
     """A config field: its default (lists and dicts are copied per instance), docstring, allowed
-    bounds (numbers and ranges) or options (text and choices), and what it means for identity:
+    bounds (numbers, ranges and the items of lists of numbers: [lo, hi], None unbounded;
+    `lo_open` / `hi_open` leave a bound out, (lo, hi]) or options (text and choices), and what it
+    means for identity:
 
     - `run_only`: changes how a run runs, not what it computes (threads, logging, caches): left
       out of result identities, and may change when a run resumes;
@@ -75,8 +91,8 @@ def setting(default=dataclasses.MISSING, doc: str = "", lo=None, hi=None, *, opt
     - `added_later`: added after results were cached: left out of identities while it holds its
       default, so identities made before the field existed still hold.
     """
-    metadata = {"doc": doc, "bounds": (lo, hi), "options": options, "run_only": run_only,
-                "resumable": resumable or run_only, "added_later": added_later}
+    metadata = {"doc": doc, "bounds": (lo, hi), "open": (lo_open, hi_open), "options": options,
+                "run_only": run_only, "resumable": resumable or run_only, "added_later": added_later}
     if isinstance(default, (list, dict)):
         return dataclasses.field(default_factory=lambda: copy.deepcopy(default), metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
@@ -89,6 +105,30 @@ def section(cls, doc: str = ""):
 
 def field_doc(field: dataclasses.Field) -> str:
     return field.metadata.get("doc", "")
+
+
+def bounds_of(cls, name: str) -> dict:
+    """The bounds of field `name` of dataclass `cls` as `setting` keywords (lo, hi, lo_open,
+    hi_open), for a field that must keep another one's range."""
+    metadata = {f.name: f for f in dataclasses.fields(cls)}[name].metadata
+    (lo, hi), (lo_open, hi_open) = metadata.get("bounds", (None, None)), metadata.get("open", (False, False))
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open}
+
+
+def out_of_bounds(instance) -> list[tuple[str, object, str]]:
+    """(field name, value, allowed bounds text) of every number field of a dataclass instance
+    outside its declared bounds (for settings made in code rather than parsed)."""
+    found = []
+    for f in dataclasses.fields(instance):
+        value = getattr(instance, f.name)
+        lo, hi = f.metadata.get("bounds", (None, None))
+        if (lo, hi) == (None, None) or isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        try:
+            check_bounds(f.name, value, (value,), lo, hi, *f.metadata.get("open", (False, False)))
+        except ConfigError:
+            found.append((f.name, value, bounds_text(lo, hi, *f.metadata.get("open", (False, False)))))
+    return found
 
 
 def _is_value_type(hint) -> bool:
@@ -124,8 +164,11 @@ def show(value) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def _bounds_text(lo, hi) -> str:
-    return f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+def bounds_text(lo, hi, lo_open: bool = False, hi_open: bool = False) -> str:
+    """`[lo, hi]`, `(lo, hi]`, `[lo, inf]` ...: the allowed values as error messages and
+    documented YAML show them."""
+    return (f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, "
+            f"{'inf' if hi is None else hi}{')' if hi_open else ']'}")
 
 
 def number(key: str, value, integer: bool) -> float | int:
@@ -143,11 +186,15 @@ def number(key: str, value, integer: bool) -> float | int:
     return int(value) if integer else float(value)
 
 
-def check_bounds(key: str, shown, values, lo, hi) -> None:
-    """ConfigError unless every one of `values` lies in [lo, hi] (None: unbounded)."""
+def check_bounds(key: str, shown, values, lo, hi, lo_open: bool = False, hi_open: bool = False) -> None:
+    """ConfigError unless every one of `values` lies in [lo, hi] (None: unbounded; an open bound
+    excludes its own value)."""
     for value in values:
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise ConfigError(key, f"{key} = {show(shown)}: out of range, allowed {_bounds_text(lo, hi)}")
+        below = lo is not None and (value <= lo if lo_open else value < lo)
+        above = hi is not None and (value >= hi if hi_open else value > hi)
+        if below or above:
+            raise ConfigError(key, f"{key} = {show(shown)}: out of range, allowed "
+                                   f"{bounds_text(lo, hi, lo_open, hi_open)}")
 
 
 def parse_value(hint, value, key: str, metadata=None):
@@ -172,7 +219,8 @@ def parse_value(hint, value, key: str, metadata=None):
         return value
     if hint in (int, float):
         parsed = number(key, value, integer=hint is int)
-        check_bounds(key, value, (parsed,), *metadata.get("bounds", (None, None)))
+        check_bounds(key, value, (parsed,), *metadata.get("bounds", (None, None)),
+                     *metadata.get("open", (False, False)))
         return parsed
     if hint is str:
         if not isinstance(value, str):
@@ -182,7 +230,7 @@ def parse_value(hint, value, key: str, metadata=None):
             raise ConfigError(key, f"{key} = {show(value)}: allowed {list(options)}")
         return value
     if origin in (list, tuple):
-        return _parse_sequence(hint, value, key)
+        return _parse_sequence(hint, value, key, metadata)
     if origin is dict or hint is dict:
         if not isinstance(value, dict):
             raise ConfigError(key, f"{key} = {show(value)}: expected a mapping")
@@ -210,16 +258,19 @@ def _parse_union(hint, value, key: str, metadata):
     raise ConfigError(key, f"{key} = {show(value)}: expected {names}")
 
 
-def _parse_sequence(hint, value, key: str):
+def _parse_sequence(hint, value, key: str, metadata):
+    """A list or tuple; items that are numbers keep the field's bounds."""
     if not isinstance(value, (list, tuple)):
         raise ConfigError(key, f"{key} = {show(value)}: expected a list")
     args = typing.get_args(hint)
+    items_metadata = {name: metadata[name] for name in ("bounds", "open") if name in metadata}
     if typing.get_origin(hint) is tuple and args and args[-1] is not Ellipsis:
         if len(value) != len(args):
             raise ConfigError(key, f"{key} = {show(value)}: expected {len(args)} items")
-        return tuple(parse_value(a, v, f"{key}.{i}") for i, (a, v) in enumerate(zip(args, value)))
+        return tuple(parse_value(a, v, f"{key}.{i}", items_metadata)
+                     for i, (a, v) in enumerate(zip(args, value)))
     item = args[0] if args else Any
-    items = [parse_value(item, v, f"{key}.{i}") for i, v in enumerate(value)]
+    items = [parse_value(item, v, f"{key}.{i}", items_metadata) for i, v in enumerate(value)]
     return tuple(items) if typing.get_origin(hint) is tuple else items
 
 
@@ -250,7 +301,10 @@ def parse_dataclass(cls, data, prefix: str = "", known=None):
         raise ConfigError(_join(prefix, required[0]), f"missing key {_join(prefix, required[0])}")
     try:
         return cls(**values)
-    except (ValueError, TypeError) as error:  # __post_init__ checks of ranges
+    except FieldError as error:  # a __post_init__ rule that names its field
+        key = _join(prefix, error.name)
+        raise ConfigError(key, f"{key} = {show(error.value)}: {error.rule}") from None
+    except (ValueError, TypeError) as error:  # other __post_init__ rules
         raise ConfigError(prefix, f"{prefix + ': ' if prefix else ''}{error}") from None
 
 
@@ -296,6 +350,20 @@ def documented_yaml(cls, data: dict, header: str = "") -> str:
     return "\n".join(lines + body) + "\n"
 
 
+def _documented(field: dataclasses.Field, indent: str) -> list[str]:
+    """Comment lines of a field: its docstring, then its bounds ("allowed [lo, hi]", unless the
+    docstring says them) or options on a line of their own."""
+    doc = field_doc(field)
+    lines = _comment(doc, indent)
+    lo, hi = field.metadata.get("bounds", (None, None))
+    allowed = bounds_text(lo, hi, *field.metadata.get("open", (False, False)))
+    if (lo, hi) != (None, None) and allowed not in doc:
+        lines.append(f"{indent}# allowed {allowed}")
+    if field.metadata.get("options") is not None:
+        lines.append(f"{indent}# allowed {list(field.metadata['options'])}")
+    return lines
+
+
 def _documented_lines(cls, data: dict, indent: str) -> list[str]:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     hints = typing.get_type_hints(cls)
@@ -306,7 +374,7 @@ def _documented_lines(cls, data: dict, indent: str) -> list[str]:
             lines += ([""] if not indent else []) + _comment(field_doc(fields[name]), indent)
             lines += [f"{indent}{name}:"] + _documented_lines(hint, value, indent + "  ")
         else:
-            lines += _comment(field_doc(fields[name]), indent) + [f"{indent}{name}: {_flow(value)}"]
+            lines += _documented(fields[name], indent) + [f"{indent}{name}: {_flow(value)}"]
     return lines
 
 
