@@ -69,6 +69,44 @@ def test_bad_overrides_are_user_errors(override, words):
         assert word in message
 
 
+@pytest.mark.parametrize("override, message", [
+    ("data.width=7", "data.width = 7: out of range, allowed [14, inf]"),
+    ("data.width=85", "data.width = 85: must be a multiple of 14 (the ViT patch)"),
+    ("data.val_fraction=1.0", "data.val_fraction = 1.0: out of range, allowed [0.0, 1.0)"),
+    ("data.val_fraction=0.95",
+     "data.val_fraction = 0.95: native_test_fraction + val_fraction must be below 1 (native_test_fraction = 0.1)"),
+    ("data.real_fraction=0", "data.real_fraction = 0: out of range, allowed (0.0, 1.0]"),
+    ("data.sources.0.weight=-1", "data.sources.0.weight = -1: out of range, allowed [0.0, inf]"),
+    ("data.max_samples=0", "data.max_samples = 0: out of range, allowed [1, inf]"),
+    ("optim.grad_clip=0", "optim.grad_clip = 0: out of range, allowed (0.0, inf]"),
+    ("scheduler.factor=1", "scheduler.factor = 1: out of range, allowed (0.0, 1.0)"),
+    ("train.stop_patience=0", "train.stop_patience = 0: out of range, allowed [1, inf]"),
+    ("model.variant=huge", "model.variant = 'huge': allowed ['full', 'seg-only', 'small', 'small-cnn', 'tiny']"),
+])
+def test_bounds_are_checked_on_parsing_with_one_line_naming_the_key(override, message):
+    with pytest.raises(UserError) as error:
+        load_config(TRAIN / "smoke.yaml", [override])
+    assert str(error.value) == f"--set {override}: {message}"
+    assert load_config(TRAIN / "smoke.yaml", ["data.max_samples=null"]).data.max_samples is None
+
+
+def test_bounds_are_declared_on_the_fields_and_printed_with_the_config(capsys):
+    from synthglass.engine import train_config
+    from synthglass.typed_config import bounds_of
+
+    assert bounds_of(train_config.DataSection, "real_fraction") == {"lo": 0.0, "hi": 1.0, "lo_open": True,
+                                                                   "hi_open": False}
+    assert bounds_of(train_config.OptimSection, "lr")["lo"] == 0.0
+    # No range is checked by hand: only the data section keeps rules across its fields.
+    for name in ("ModelSection", "SourceSection", "OptimSection", "SchedulerSection", "TrainSection"):
+        assert "__post_init__" not in vars(getattr(train_config, name))
+    assert main(["train", "--config", str(TRAIN / "smoke.yaml"), "--print-config"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[printed.index("  real_fraction: 1.0") - 1] == "  # allowed (0.0, 1.0]"
+    assert printed[printed.index("  factor: 0.95") - 1] == "  # allowed (0.0, 1.0)"
+    assert printed[printed.index('  variant: "tiny"') - 1].startswith("  # allowed ['full',")
+
+
 def test_unknown_key_in_file_names_file_and_key(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("train:\n  epochs: 3\n  epoks: 4\n")

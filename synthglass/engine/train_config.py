@@ -1,6 +1,7 @@
 """The typed training configuration (`configs/*.yaml`): model, loss, data, optimiser, scheduler, loop.
 
-Every field is a `typed_config.setting` with its docstring (`--print-config` shows them); fields
+Every field is a `typed_config.setting` with its docstring and its allowed bounds or options,
+checked on parsing (`--print-config` shows them); fields
 that do not change what a run computes are marked `run_only`, those a resumed run may change
 `resumable` (`synthglass.identity`). A run writes its resolved configuration to `<run>/config.yaml`
 and every checkpoint holds it, so evaluation rebuilds exactly what was trained. Unknown keys are
@@ -24,7 +25,7 @@ from synthglass import resources, typed_config
 from synthglass.engine.losses import LossConfig
 from synthglass.errors import UserError
 from synthglass.model import network
-from synthglass.typed_config import section, setting
+from synthglass.typed_config import FieldError, section, setting
 
 
 @dataclass
@@ -33,7 +34,8 @@ class ModelSection:
 
     variant: str = setting(
         "full",
-        "`full` (the paper's model), `seg-only` (no plane layers) or `tiny` (tests).")
+        "`full` (the paper's model), `seg-only` (no plane layers) or `tiny` (tests).",
+        options=tuple(network.VARIANTS))
     overrides: dict[str, Any] = setting(
         {},
         "Changes to the variant's `MonoGlass3DConfig` fields, e.g. `{adaptive_fusion: false}` for"
@@ -44,10 +46,6 @@ class ModelSection:
         " initialises from Depth Anything V2. None keeps a random encoder (with a warning). "
         "Ignored when the run starts from `--init` or `--resume` (the checkpoint holds every "
         "weight).", resumable=True)
-
-    def __post_init__(self):
-        if self.variant not in network.VARIANTS:
-            raise ValueError(f"variant = {self.variant!r}: allowed {list(network.VARIANTS)}")
 
     def resolved(self) -> network.MonoGlass3DConfig:
         """The full architecture config: the variant's factory with `overrides` applied."""
@@ -65,7 +63,7 @@ class SourceSection:
         1.0,
         "Mixture weight: the share of training samples drawn from this source is weight / (sum of"
         " weights) (weights are normalised). 0: validation only (e.g. watch the real validation "
-        "split while training on renders alone).")
+        "split while training on renders alone).", 0.0)
     name: str | None = setting(None, "Label in logs and metrics (default: the root folder's name).")
     make: str | None = setting(None, "Command that creates `root`, shown when the folder is missing.")
     depth_from_planes: bool | None = setting(
@@ -81,10 +79,6 @@ class SourceSection:
         "validate`; its samples are read without these checks (a file that cannot be parsed is "
         "still an error, and `data.skip_bad` still skips it), so an inconsistent sample is "
         "trained on as it is.", run_only=True)
-
-    def __post_init__(self):
-        if self.weight < 0:
-            raise ValueError(f"weight = {self.weight}: must be >= 0")
 
     @property
     def label(self) -> str:
@@ -105,42 +99,46 @@ class DataSection:
         " separately every `train.val_every` epochs; test splits are never read by training.")
     width: int = setting(
         630,
-        "Training and evaluation image width in pixels (the paper: 630), a multiple of 14.")
+        "Training and evaluation image width in pixels (the paper: 630), a multiple of 14.", 14)
     height: int = setting(
         504,
-        "Training and evaluation image height in pixels (the paper: 504), a multiple of 14.")
+        "Training and evaluation image height in pixels (the paper: 504), a multiple of 14.", 14)
     batch_size: int = setting(
         4,
         "Images per process and step (project choice: 4 per GPU; the paper trains on 4 GPUs and "
-        "does not give its batch size).")
-    val_batch_size: int | None = setting(None, "Images per validation step (default: batch_size).")
+        "does not give its batch size).", 1)
+    val_batch_size: int | None = setting(None, "Images per validation step (default: batch_size).", 1)
     num_workers: int = setting(
         4,
-        "DataLoader worker processes per training process (0: load in the main process).", run_only=True)
+        "DataLoader worker processes per training process (0: load in the main process).", 0, run_only=True)
     val_fraction: float = setting(
         0.1,
         "Share of each source's training data held out as its validation split (whole sequences "
-        "for GS3D, whole scene seeds for renders: the datasets' deterministic split).")
+        "for GS3D, whole scene seeds for renders: the datasets' deterministic split); its sum "
+        "with `native_test_fraction` is below 1.", 0.0, 1.0, hi_open=True)
     native_test_fraction: float = setting(
         0.1,
         "Share of a render run held out as its test split (by the split key of the sample index; "
-        "keep it equal to the `synthglass export --test-fraction` of its GS3D export).")
+        "keep it equal to the `synthglass export --test-fraction` of its GS3D export).",
+        0.0, 1.0, hi_open=True)
     real_fraction: float = setting(
         1.0,
         "Share of the training split of every GS3D (real) source that is used, a deterministic "
-        "subset (nested: a smaller fraction is a subset of a larger one) for data-size ablations.")
+        "subset (nested: a smaller fraction is a subset of a larger one) for data-size ablations.",
+        0.0, 1.0, lo_open=True)
     real_fraction_unit: Literal["sequence", "frame"] = setting(
         "sequence",
         "What `real_fraction` counts: whole sequences (frames of a sequence are near-duplicates, "
         "so this measures data size honestly) or single frames.")
     max_samples: int | None = setting(
         None,
-        "At most this many training samples per source (a deterministic subset), None: all.")
-    max_val_samples: int | None = setting(None, "At most this many validation samples per source, None: all.")
+        "At most this many training samples per source (a deterministic subset), None: all.", 1)
+    max_val_samples: int | None = setting(
+        None, "At most this many validation samples per source, None: all.", 1)
     samples_per_epoch: int | None = setting(
         None,
         "Samples drawn from the mixture per epoch (default: the summed size of the training "
-        "splits). With several sources, each sample's source is drawn by weight.")
+        "splits). With several sources, each sample's source is drawn by weight.", 1)
     mix_per_batch: bool = setting(
         False,
         "false: the weights hold exactly per epoch and per batch on average (each position's "
@@ -153,11 +151,11 @@ class DataSection:
         "with.", added_later=True)
     hflip: float = setting(
         0.5,
-        "Probability of a horizontal flip (labels, plane angles and K flip with the image).")
+        "Probability of a horizontal flip (labels, plane angles and K flip with the image).", 0.0, 1.0)
     vflip: float = setting(
         0.5,
         "Probability of a vertical flip (project choice: 0.5, as the paper's reference code "
-        "trains).")
+        "trains).", 0.0, 1.0)
     photometric: bool = setting(True, "Random brightness, contrast, saturation and hue changes (image only).")
     cache_dir: str | None = setting(
         None,
@@ -180,58 +178,41 @@ class DataSection:
         "of stopping the run.")
 
     def __post_init__(self):
+        """The rules that are not a field's bounds (those are declared on the fields)."""
         for name in ("width", "height"):
-            value = getattr(self, name)
-            if value < 14 or value % 14:
-                raise ValueError(f"{name} = {value}: must be a positive multiple of 14 (the ViT patch)")
-        if self.batch_size < 1 or (self.val_batch_size is not None and self.val_batch_size < 1):
-            raise ValueError("batch_size and val_batch_size must be >= 1")
-        if self.num_workers < 0:
-            raise ValueError(f"num_workers = {self.num_workers}: must be >= 0")
-        if not (0.0 <= self.hflip <= 1.0 and 0.0 <= self.vflip <= 1.0):
-            raise ValueError("hflip and vflip are probabilities in [0, 1]")
-        if not 0.0 <= self.native_test_fraction < 1.0 or self.native_test_fraction + self.val_fraction >= 1.0:
-            raise ValueError("native_test_fraction and val_fraction must be >= 0 with a sum below 1")
-        if not 0.0 <= self.val_fraction < 1.0:
-            raise ValueError(f"val_fraction = {self.val_fraction}: allowed [0, 1)")
-        if not 0.0 < self.real_fraction <= 1.0:
-            raise ValueError(f"real_fraction = {self.real_fraction}: allowed (0, 1]")
-        for name in ("max_samples", "max_val_samples", "samples_per_epoch"):
-            value = getattr(self, name)
-            if value is not None and value < 1:
-                raise ValueError(f"{name} = {value}: must be >= 1 or null")
+            if getattr(self, name) % 14:
+                raise FieldError(name, getattr(self, name), "must be a multiple of 14 (the ViT patch)")
+        if self.native_test_fraction + self.val_fraction >= 1.0:
+            raise FieldError("val_fraction", self.val_fraction, "native_test_fraction + val_fraction must be "
+                             f"below 1 (native_test_fraction = {self.native_test_fraction})")
         labels = [source.label for source in self.sources]
         if len(set(labels)) != len(labels):
-            raise ValueError(f"sources need distinct names, got {labels} (set `name` per source)")
+            raise FieldError("sources", labels, "sources need distinct names (set `name` per source)")
 
 
 @dataclass
 class OptimSection:
     """AdamW with two parameter groups (the paper: backbone 5e-6, the rest 5e-5)."""
 
-    backbone_lr: float = setting(5e-6, "Learning rate of the DINOv2 encoder.")
-    lr: float = setting(5e-5, "Learning rate of every other layer.")
+    backbone_lr: float = setting(5e-6, "Learning rate of the DINOv2 encoder (0 freezes it).", 0.0)
+    lr: float = setting(5e-5, "Learning rate of every other layer (0 freezes them).", 0.0)
     weight_decay: float = setting(
         0.01,
-        "AdamW weight decay, both groups (project choice: PyTorch's AdamW default).")
+        "AdamW weight decay, both groups (project choice: PyTorch's AdamW default).", 0.0)
     betas: tuple[float, float] = setting((0.9, 0.999), "AdamW betas (PyTorch's defaults).")
     grad_clip: float | None = setting(
         1.0,
-        "Clip the global gradient norm to this value (project choice), None: no clipping.")
-
-    def __post_init__(self):
-        if self.backbone_lr < 0 or self.lr < 0 or self.weight_decay < 0:
-            raise ValueError("learning rates and weight_decay must be >= 0 (0 freezes a group)")
-        if self.grad_clip is not None and self.grad_clip <= 0:
-            raise ValueError(f"grad_clip = {self.grad_clip}: must be positive or null")
+        "Clip the global gradient norm to this value (project choice), None: no clipping.",
+        0.0, lo_open=True)
 
 
 @dataclass
 class SchedulerSection:
     """Reduce-on-plateau: lr x factor when `monitor` has not improved for `patience` epochs."""
 
-    factor: float = setting(0.95, "Multiplicative decay (the paper: 0.95).")
-    patience: int = setting(8, "Validations without improvement before a decay (the paper: 8 epochs).")
+    factor: float = setting(
+        0.95, "Multiplicative decay (the paper: 0.95).", 0.0, 1.0, lo_open=True, hi_open=True)
+    patience: int = setting(8, "Validations without improvement before a decay (the paper: 8 epochs).", 0)
     monitor: str = setting(
         "val/loss",
         'Quantity watched (project choice; the paper says "the loss"): `val/loss` is the total '
@@ -241,25 +222,22 @@ class SchedulerSection:
         "min",
         "Whether `monitor` improves downwards (losses, errors) or upwards (IoU, delta1).")
 
-    def __post_init__(self):
-        if not 0.0 < self.factor < 1.0 or self.patience < 0:
-            raise ValueError("factor must be in (0, 1) and patience >= 0")
-
 
 @dataclass
 class TrainSection:
     """The loop: length, validation, checkpoints, precision, threads, robustness."""
 
-    epochs: int = setting(230, "Epochs (the paper: 230).", resumable=True)
+    epochs: int = setting(230, "Epochs (the paper: 230).", 1, resumable=True)
     max_steps: int | None = setting(
         None,
-        "Stop after this many optimiser steps in total (smoke runs, benchmarks), None: no limit.", resumable=True)
-    val_every: int = setting(1, "Validate every this many epochs (and after the last one).")
+        "Stop after this many optimiser steps in total (smoke runs, benchmarks), None: no limit.", 1,
+        resumable=True)
+    val_every: int = setting(1, "Validate every this many epochs (and after the last one).", 1)
     stop_patience: int | None = setting(
         None,
         "The plateau rule: stop when this many validations in a row have not improved "
         "`select_metric` (its best stays best.pt); `epochs` is then only the upper bound, and a run "
-        "it stopped stays stopped when resumed. None: always run `epochs`.", added_later=True)
+        "it stopped stays stopped when resumed. None: always run `epochs`.", 1, added_later=True)
     select_metric: str = setting(
         "val/loss",
         "Validation quantity that picks `best.pt` (project choice: the validation total loss).")
@@ -268,8 +246,9 @@ class TrainSection:
         "Whether a smaller or a larger `select_metric` is better.")
     checkpoint_every: int = setting(
         0,
-        "Also write `last.pt` every this many steps inside an epoch (0: at epoch ends only).", run_only=True)
-    log_every: int = setting(1, "Write a CSV / TensorBoard row every this many steps.", run_only=True)
+        "Also write `last.pt` every this many steps inside an epoch (0: at epoch ends only).", 0,
+        run_only=True)
+    log_every: int = setting(1, "Write a CSV / TensorBoard row every this many steps.", 1, run_only=True)
     seed: int = setting(
         0,
         "Seed of model initialisation, data order and augmentation (each derived from it).")
@@ -279,26 +258,14 @@ class TrainSection:
         "Always off on CPU.")
     threads: int | None = setting(
         None,
-        "torch CPU threads per process (None: all cores, divided among local processes).", run_only=True)
+        "torch CPU threads per process (None: all cores, divided among local processes).", 1, run_only=True)
     max_nonfinite_steps: int = setting(
         20,
         "A NaN or Inf loss (or gradient) skips its step; the run stops with an error after this "
-        "many skipped steps.")
+        "many skipped steps.", 0)
     progress: bool = setting(
         True,
         "Progress bar per epoch (rank 0 only) with the loss and images/s.", run_only=True)
-
-    def __post_init__(self):
-        if self.epochs < 1 or self.val_every < 1 or self.log_every < 1:
-            raise ValueError("epochs, val_every and log_every must be >= 1")
-        if self.stop_patience is not None and self.stop_patience < 1:
-            raise ValueError(f"stop_patience = {self.stop_patience}: must be >= 1 or null")
-        if self.max_steps is not None and self.max_steps < 1:
-            raise ValueError(f"max_steps = {self.max_steps}: must be >= 1 or null")
-        if self.checkpoint_every < 0 or self.max_nonfinite_steps < 0:
-            raise ValueError("checkpoint_every and max_nonfinite_steps must be >= 0")
-        if self.threads is not None and self.threads < 1:
-            raise ValueError(f"threads = {self.threads}: must be >= 1 or null")
 
 
 @dataclass
