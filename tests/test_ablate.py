@@ -58,6 +58,31 @@ def test_config_errors_name_the_file_and_the_key(tmp_path):
         load_config(SMOKE, ["report.hardest_groups=-1"])
 
 
+@pytest.mark.parametrize("override, message", [
+    ("proxy_target.n=1", "proxy_target.n = 1: out of range, allowed [2, inf]"),
+    ("proxy_target.test_fraction=1", "proxy_target.test_fraction = 1: out of range, allowed (0.0, 1.0)"),
+    ("matrix.real_fractions=[0.5, 0]", "matrix.real_fractions.1 = 0: out of range, allowed (0.0, 1.0]"),
+    ("matrix.synthetic_sizes=[0]", "matrix.synthetic_sizes.0 = 0: out of range, allowed [1, inf]"),
+    ("eval.workers=-1", "eval.workers = -1: out of range, allowed [0, inf]"),
+    ("synthetic.render.max_depth=1", "synthetic.render.max_depth = 1: out of range, allowed [2, inf]"),
+    ("synthetic.render.width=8", "synthetic.render.width = 8: out of range, allowed [16, inf]"),
+])
+def test_study_bounds_are_checked_on_parsing_with_one_line_naming_the_key(override, message):
+    with pytest.raises(UserError) as error:
+        load_config(SMOKE, [override])
+    assert str(error.value) == f"--set {override}: {message}"
+
+
+def test_the_render_section_keeps_the_render_settings_bounds():
+    from synthglass.job.worker import RenderSettings
+    from synthglass.study.study_config import RenderSection
+    from synthglass.typed_config import bounds_of
+
+    for name in ("width", "height", "spp", "max_depth"):
+        assert bounds_of(RenderSection, name) == bounds_of(RenderSettings, name)
+    assert "__post_init__" not in vars(RenderSection)
+
+
 def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):
     out = tmp_path / "study"
     code = main(["ablate", "--config", str(FULL), "--out", str(out),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -146,11 +147,11 @@ def test_render_settings_name_each_setting_out_of_range_by_its_key_or_flag():
     assert RenderSettings().range_errors() == []
     bad = RenderSettings(width=8, spp=0, max_depth=1, denoise=False)
     assert bad.range_errors() == [
-        "width and height must be at least 16, got 8x504",
-        "spp must be at least 1, got 0",
-        "max_depth must be at least 2 (light must pass glass), got 1",
+        "width = 8: out of range, allowed [16, inf]",
+        "spp = 0: out of range, allowed [1, inf]",
+        "max_depth = 1: out of range, allowed [2, inf]",
     ]
-    with pytest.raises(UserError, match="^--max-depth must be at least 2"):
+    with pytest.raises(UserError, match=re.escape("--max-depth = 1: out of range, allowed [2, inf]")):
         RenderSettings(max_depth=1, denoise=False).validate()
 
 

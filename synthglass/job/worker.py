@@ -25,6 +25,7 @@ import numpy as np
 
 from synthglass import seeds
 from synthglass.errors import UserError
+from synthglass.typed_config import out_of_bounds, setting
 
 # Before its first sample a worker sizes its Mitsuba template (render/template.py) for this many
 # scenes of its family, drawn from a fixed seed: every process of every run of the family then
@@ -38,28 +39,23 @@ TEMPLATE_WARMUP_SEED = 0
 class RenderSettings:
     """What decides the pixels of a sample besides the scene (all part of the run's identity).
 
-    The one place of the render settings' defaults (the fields) and allowed ranges
-    (`range_errors`), for every front end that makes render settings."""
+    The one place of the render settings' defaults and allowed ranges (each field's `setting`),
+    for every front end that makes render settings: the command line checks them with
+    `validate`, a study's render section declares the same bounds (`typed_config.bounds_of`)."""
 
-    width: int = 630
-    height: int = 504
-    spp: int = 16  # with denoising: BENCHMARKS.md, "Denoising"
-    max_depth: int = 12
-    save_scene: bool = False
-    denoise: bool = True  # Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched)
+    width: int = setting(630, "Image width in pixels.", 16)
+    height: int = setting(504, "Image height in pixels.", 16)
+    spp: int = setting(16, "Samples per pixel (with denoising: BENCHMARKS.md, \"Denoising\").", 1)
+    max_depth: int = setting(12, "Longest light path (at least 2: light must pass glass).", 2)
+    save_scene: bool = setting(False, "Also write each sample's Mitsuba scene.xml and meshes.")
+    denoise: bool = setting(
+        True, "Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched).")
 
     def range_errors(self, name: Callable[[str], str] = str) -> list[str]:
-        """One line per setting out of its range, each setting called `name(field)` (a YAML key
+        """One line per setting out of its bounds, each setting called `name(field)` (a YAML key
         by default; the command line's flags in `validate`)."""
-        errors = []
-        if self.width < 16 or self.height < 16:
-            errors.append(f"{name('width')} and {name('height')} must be at least 16, "
-                          f"got {self.width}x{self.height}")
-        if self.spp < 1:
-            errors.append(f"{name('spp')} must be at least 1, got {self.spp}")
-        if self.max_depth < 2:
-            errors.append(f"{name('max_depth')} must be at least 2 (light must pass glass), got {self.max_depth}")
-        return errors
+        return [f"{name(field)} = {value}: out of range, allowed {allowed}"
+                for field, value, allowed in out_of_bounds(self)]
 
     def validate(self) -> None:
         """UserError naming the command-line flag of the first setting out of range, or the

@@ -5,7 +5,8 @@ split of the target domain: the real dataset (GS3D layout), or, for tests and CP
 stand-in *proxy target domain* rendered from a deliberately different scene family and exported
 to GS3D, labelled as a proxy in every output. Unknown keys are errors naming the file and the
 key; `--set dotted.key=value` overrides any field (YAML values), as for training configs. Every
-field is a `typed_config.setting` with its docstring (`--print-config` shows them).
+field is a `typed_config.setting` with its docstring and bounds, checked on parsing
+(`--print-config` shows them).
 
 Data paths are relative to the working directory (as in training configs); `base_train` is
 looked up beside the study config first (`synthglass.resources`).
@@ -21,7 +22,7 @@ from synthglass import identity, resources, typed_config
 from synthglass.errors import UserError
 from synthglass.job.worker import RenderSettings
 from synthglass.study.sources import SOURCES, SYNTHETIC_SOURCES
-from synthglass.typed_config import section, setting
+from synthglass.typed_config import bounds_of, section, setting
 
 Source = Literal[tuple(SOURCES)]
 """A way to train a cell (`sources.SOURCES`)."""
@@ -44,29 +45,25 @@ class RenderSection:
     """How a render set is made (`synthglass.job.worker.RenderSettings` plus job options; the
     defaults are those of `synthglass render`)."""
 
-    width: int = setting(RenderSettings.width, "Image width in pixels (the paper trains at 630).")
-    height: int = setting(RenderSettings.height, "Image height in pixels (the paper trains at 504).")
+    width: int = setting(RenderSettings.width, "Image width in pixels (the paper trains at 630).",
+                         **bounds_of(RenderSettings, "width"))
+    height: int = setting(RenderSettings.height, "Image height in pixels (the paper trains at 504).",
+                          **bounds_of(RenderSettings, "height"))
     spp: int = setting(RenderSettings.spp, "Samples per pixel of the path tracer (the default of "
-                       "`synthglass render`).")
-    max_depth: int = setting(RenderSettings.max_depth, "Longest light path.")
+                       "`synthglass render`).", **bounds_of(RenderSettings, "spp"))
+    max_depth: int = setting(RenderSettings.max_depth, "Longest light path (light must pass glass).",
+                             **bounds_of(RenderSettings, "max_depth"))
     denoise: bool = setting(
         RenderSettings.denoise,
         "Open Image Denoise on the image (labels are never denoised), as `synthglass render` does by "
         "default.", added_later=True)
-    workers: int = setting(1, "Render processes on this machine.", run_only=True)
+    workers: int = setting(1, "Render processes on this machine.", 1, run_only=True)
     variant: str | None = setting(
         None,
         "Mitsuba variant (None: automatic, see `synthglass render --variant`).", run_only=True)
 
-    def __post_init__(self):
-        errors = self.settings().range_errors()
-        if self.workers < 1:
-            errors.append(f"workers must be at least 1, got {self.workers}")
-        if errors:
-            raise ValueError(errors[0])
-
     def settings(self) -> RenderSettings:
-        """The render job's settings (their allowed ranges are checked there)."""
+        """The render job's settings (the fields above keep their bounds)."""
         return RenderSettings(width=self.width, height=self.height, spp=self.spp, max_depth=self.max_depth,
                               denoise=self.denoise)
 
@@ -108,18 +105,15 @@ class ProxyTargetSection:
         "Nested keys merged into the family (e.g. `{lighting: {mode: night}}`): what makes the "
         "proxy domain differ from the renders the models are trained on. Validated as a family "
         "file.")
-    n: int = setting(64, "Frames rendered (split into train/ and test/ by the export).")
+    n: int = setting(64, "Frames rendered (split into train/ and test/ by the export).", 2)
     seed: int = setting(1000, "Run seed of the proxy render (keep it apart from the synthetic family's).")
-    test_fraction: float = setting(0.25, "Share of frames in test/ (the split every cell is evaluated on).")
+    test_fraction: float = setting(0.25, "Share of frames in test/ (the split every cell is evaluated on).",
+                                   0.0, 1.0, lo_open=True, hi_open=True)
     frames_per_sequence: int = setting(
         4,
         "Consecutive frames grouped into one GS3D sequence, so that validation and "
-        "`real_fraction` work on sequences as with the real dataset.")
+        "`real_fraction` work on sequences as with the real dataset.", 1)
     render: RenderSection = section(RenderSection, "How the proxy target's frames are rendered.")
-
-    def __post_init__(self):
-        if self.n < 2 or self.frames_per_sequence < 1 or not 0.0 < self.test_fraction < 1.0:
-            raise ValueError("need n >= 2, frames_per_sequence >= 1, 0 < test_fraction < 1")
 
 
 @dataclass
@@ -134,12 +128,8 @@ class SyntheticSection:
     size: int | None = setting(
         None,
         "Training images of the synthetic set used by the source, real-budget and knob rows "
-        "(default: the largest of `matrix.synthetic_sizes`).")
+        "(default: the largest of `matrix.synthetic_sizes`).", 1)
     render: RenderSection = section(RenderSection, "How the synthetic renders are made.")
-
-    def __post_init__(self):
-        if self.size is not None and self.size < 1:
-            raise ValueError(f"size = {self.size}: must be >= 1 or null")
 
 
 @dataclass
@@ -159,17 +149,17 @@ class MatrixSection:
     real_fractions: list[float] = setting(
         [0.1, 0.25, 0.5, 1.0],
         "Shares of the real training split (nested subsets of whole sequences, "
-        "data.real_fraction).")
+        "data.real_fraction).", 0.0, 1.0, lo_open=True)
     synthetic_sizes: list[int] = setting(
         [],
-        "Training images of the synthetic scale rows (empty: no scale study).")
+        "Training images of the synthetic scale rows (empty: no scale study).", 1)
     scale_sources: list[SyntheticSource] = setting(
         ["synthetic_only", "pretrain_finetune"],
         "Sources of the scale rows.")
     scale_real_fraction: float | None = setting(
         None,
         "Real fraction of the scale rows that use real data (default: the smallest real "
-        "fraction).")
+        "fraction).", 0.0, 1.0, lo_open=True)
     knobs: list[str] = setting(
         [],
         'Scene-family knobs (synthglass.family_config.KNOBS) switched off one at a time, or ["all"].')
@@ -179,12 +169,13 @@ class MatrixSection:
         "zero-shot).")
     knob_real_fraction: float | None = setting(
         None,
-        "Real fraction of the knob rows that use real data (default: the smallest real fraction).")
+        "Real fraction of the knob rows that use real data (default: the smallest real fraction).",
+        0.0, 1.0, lo_open=True)
     knob_synthetic_size: int | None = setting(
         None,
         "Training images of every pool of the leave-one-out rows, the every-knob baseline row "
         "included (default: synthetic.size); smaller than the main pool keeps the knob-off renders "
-        "affordable.")
+        "affordable.", 1)
     seeds: list[int] = setting(
         [0],
         "Training seeds: every cell runs once per seed; tables show mean ± standard deviation.")
@@ -196,7 +187,7 @@ class MatrixSection:
     mix_ratio: float = setting(
         0.5,
         "Share of synthetic samples drawn into each epoch (and so, on average, each batch) of a "
-        "`mixed` cell; the rest are real.")
+        "`mixed` cell; the rest are real.", 0.0, 1.0, lo_open=True, hi_open=True)
 
     def __post_init__(self):
         for name in ("sources", "seeds", "scale_sources", "knob_sources", "real_fractions", "synthetic_sizes",
@@ -208,16 +199,6 @@ class MatrixSection:
             raise ValueError("sources is empty: name at least one of " + ", ".join(SOURCES))
         if not self.seeds:
             raise ValueError("seeds is empty: name at least one training seed")
-        extra = (self.scale_real_fraction, self.knob_real_fraction)
-        fractions = list(self.real_fractions) + [f for f in extra if f is not None]
-        if any(not 0.0 < f <= 1.0 for f in fractions):
-            raise ValueError(f"real fractions must be in (0, 1], got {fractions}")
-        if self.knob_synthetic_size is not None and self.knob_synthetic_size < 1:
-            raise ValueError(f"knob_synthetic_size = {self.knob_synthetic_size}: must be >= 1 or null")
-        if any(size < 1 for size in self.synthetic_sizes):
-            raise ValueError(f"synthetic_sizes = {self.synthetic_sizes}: sizes must be >= 1")
-        if not 0.0 < self.mix_ratio < 1.0:
-            raise ValueError(f"mix_ratio = {self.mix_ratio}: allowed (0, 1)")
 
     @property
     def smallest_fraction(self) -> float:
@@ -228,12 +209,8 @@ class MatrixSection:
 class EvalSection:
     """The test pass of every cell (`synthglass eval` on the target's test split)."""
 
-    batch_size: int = setting(4, "Images per forward pass.")
-    workers: int = setting(0, "DataLoader processes.")
-
-    def __post_init__(self):
-        if self.batch_size < 1 or self.workers < 0:
-            raise ValueError("batch_size must be >= 1 and workers >= 0")
+    batch_size: int = setting(4, "Images per forward pass.", 1)
+    workers: int = setting(0, "DataLoader processes.", 0)
 
 
 @dataclass
