@@ -25,6 +25,7 @@ import numpy as np
 
 from synthglass import seeds
 from synthglass.errors import UserError
+from synthglass.render import MIN_MAX_DEPTH
 from synthglass.typed_config import out_of_bounds, setting
 
 # Before its first sample a worker sizes its Mitsuba template (render/template.py) for this many
@@ -46,7 +47,7 @@ class RenderSettings:
     width: int = setting(630, "Image width in pixels.", 16)
     height: int = setting(504, "Image height in pixels.", 16)
     spp: int = setting(16, "Samples per pixel (with denoising: BENCHMARKS.md, \"Denoising\").", 1)
-    max_depth: int = setting(12, "Longest light path (at least 2: light must pass glass).", 2)
+    max_depth: int = setting(12, "Longest light path (at least 2: light must pass glass).", MIN_MAX_DEPTH)
     save_scene: bool = setting(False, "Also write each sample's Mitsuba scene.xml and meshes.")
     denoise: bool = setting(
         True, "Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched).")

@@ -8,3 +8,8 @@
 
 Importing this package imports nothing from Mitsuba or Dr.Jit.
 """
+
+MIN_MAX_DEPTH = 2
+"""The shortest light path (`max_depth`) any render is made with: light must pass glass (a path
+of one segment ends at the first surface it meets). Render settings declare it as their bound
+(job/worker.RenderSettings) and `scene_spec` refuses less."""

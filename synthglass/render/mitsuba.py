@@ -20,7 +20,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from synthglass.render import tonemap
+from synthglass.render import MIN_MAX_DEPTH, tonemap
 from synthglass.render.scene_spec import SceneSpec, scene_spec
 from synthglass.render.template import SceneTemplate, TemplatePlan, bitmap_loader, mesh_of, plugin_value
 from synthglass.scene.types import Scene
@@ -223,7 +223,8 @@ def pixel_hits(scene: Scene, width: int, height: int) -> dict:
     the ray escapes, "shape_id": (H, W) str array ("" where it escapes), "position": (H, W, 3)
     float64 world hit points si.p (0 where it escapes)}. The ground truth of label tests.
     """
-    mi_scene = load_spec(scene_spec(scene, width, height, 1, 1, 0))
+    # One sample per pixel; the integrator's path depth is never used (rays are only intersected).
+    mi_scene = load_spec(scene_spec(scene, width, height, 1, MIN_MAX_DEPTH, 0))
     sensor = mi_scene.sensors()[0]
     shapes = list(mi_scene.shapes())
     ids = [shape.id() for shape in shapes]

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synthglass.render import MIN_MAX_DEPTH
 from synthglass.scene.lighting import SKY_SHAPE
 from synthglass.scene.types import (
     AreaLight, Box, Camera, GlassMaterial, Material, PointLight, Rect, Scene, SkyLight, SunLight,
@@ -328,9 +329,9 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
     """
     if width < 1 or height < 1 or spp < 1:
         raise ValueError(f"need width, height, spp >= 1, got {width}x{height} at {spp} spp")
-    # Mitsuba's own range: pixel_hits needs first hits only (1); samples need 2 (job/worker.RenderSettings).
-    if max_depth < 1 and max_depth != -1:
-        raise ValueError(f"max_depth must be >= 1 (or -1: unbounded), got {max_depth}")
+    if max_depth < MIN_MAX_DEPTH:
+        raise ValueError(f"max_depth must be at least {MIN_MAX_DEPTH} (light must pass glass), "
+                         f"got {max_depth}")
     registry = _Registry()
     meshes: list[MeshSpec] = []
 
