@@ -233,7 +233,7 @@ class ReportSection:
     hardest_groups: int = setting(
         3,
         "Test groups per plot metric in the hardest-test-groups section of results.md: the GS3D "
-        "sequences (render families) where the cells of the first table score worst; 0 leaves it out.")
+        "sequences (render families) where the cells of the first table score worst; 0 leaves it out.", 0)
 
 
 @dataclass
@@ -316,8 +316,6 @@ def _check(config: AblationConfig, origin: str) -> None:
         for name in getattr(config.report, key):
             if name not in known:
                 raise UserError(f"{origin}: report.{key}: unknown metric {name!r}; known: {sorted(known)}")
-    if config.report.hardest_groups < 0:
-        raise UserError(f"{origin}: report.hardest_groups = {config.report.hardest_groups}: give 0 or more")
     if config.matrix.knobs:
         knobs = available_knobs()
         unknown = [k for k in config.matrix.knobs if k != "all" and k not in knobs]
