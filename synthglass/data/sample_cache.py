@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from synthglass import atomic
 from synthglass.data.transforms import Compose, Resize
 
 FORMAT_VERSION = "2"
@@ -115,13 +116,12 @@ class SampleCache:
             if key == "plane_id" and not np.array_equal(array, value.numpy()):
                 return
             buffer[offset:offset + array.nbytes] = array.reshape(-1).view(np.uint8)
-        temporary = entry.with_name(f".{entry.stem}.{os.getpid()}.tmp.npy")
         try:
             entry.parent.mkdir(parents=True, exist_ok=True)
-            np.save(temporary, buffer, allow_pickle=False)
-            os.replace(temporary, entry)
+            with atomic.replacing(entry, suffix=".tmp.npy") as temporary:  # np.save keeps a .npy name
+                np.save(temporary, buffer, allow_pickle=False)
         except OSError:
-            temporary.unlink(missing_ok=True)  # a full disk: the sample was made anyway
+            pass  # a full disk: the sample was made anyway (the temporary file is removed)
 
 
 def split_resize(transform) -> tuple[Resize | None, object]:

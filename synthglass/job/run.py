@@ -26,6 +26,7 @@ from pathlib import Path
 
 import yaml
 
+from synthglass import atomic
 from synthglass.errors import UserError
 from synthglass.formats.native import FORMAT
 from synthglass.job.pool import WorkersLost
@@ -140,9 +141,7 @@ def prepare_run_folder(out: Path, config: dict) -> None:
     if out.is_dir() and any(p.name[:1] != "." for p in out.iterdir()):
         raise UserError(f"--out {out} is a non-empty folder without config.yaml: not a synthglass run")
     out.mkdir(parents=True, exist_ok=True)
-    temporary = out / f".config-{os.getpid()}.yaml"
-    temporary.write_text(yaml.safe_dump(config, sort_keys=True))
-    os.replace(temporary, saved)
+    atomic.write_text(saved, yaml.safe_dump(config, sort_keys=True))
 
 
 def finished_indices(out: Path) -> set[int]:

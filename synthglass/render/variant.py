@@ -27,6 +27,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Sequence
 
+from synthglass import atomic
 from synthglass.errors import UserError
 
 VARIANTS = ("auto", "cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
@@ -179,9 +180,7 @@ def _write_disk_cache(cache_dir: Path | None, key: str, result: ProbeResult) -> 
     data[key] = {"ok": result.ok, "reason": result.reason}
     try:
         cache_dir.mkdir(parents=True, exist_ok=True)
-        temporary = cache_dir / f"variant-probes.json.{os.getpid()}.tmp"
-        temporary.write_text(json.dumps(data, indent=1, sort_keys=True))
-        os.replace(temporary, cache_dir / "variant-probes.json")
+        atomic.write_text(cache_dir / "variant-probes.json", json.dumps(data, indent=1, sort_keys=True))
     except OSError:
         pass  # a read-only home only costs a probe next time
 
