@@ -9,6 +9,7 @@ import math
 import os
 import re
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
@@ -631,6 +632,64 @@ def test_rerun_skips_finished_cells(smoke):
     assert metrics.is_file() and best.stat().st_mtime_ns == best_stamp
 
 
+def test_a_rerun_keeps_a_finished_training_when_only_the_evaluation_failed(smoke, monkeypatch):
+    from synthglass.engine import evaluate
+
+    out, config, _ = smoke
+    cell = sorted((out / "cells").glob("real_only-*"))[0]
+    best = cell / "train" / "best.pt"
+    stamp = best.stat().st_mtime_ns
+    (cell / "metrics.json").unlink()
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the evaluation broke")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(evaluate, "evaluate_checkpoint", broken)
+        summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    assert summary.failed == [cell.name] and "the evaluation broke" in (cell / "error.txt").read_text()
+    LOG.clear()
+    summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    assert summary.finished == [cell.name] and not (cell / "error.txt").exists()
+    assert best.stat().st_mtime_ns == stamp and (cell / "metrics.json").is_file()  # evaluated, not retrained
+    assert any("training kept" in line for line in LOG)
+    # A training that had not finished when the attempt failed starts over.
+    steps = read_json(cell / "done.json")["steps"]
+    for name in ("metrics.json", "done.json"):
+        (cell / name).unlink()
+    (cell / "error.txt").write_text("RuntimeError: the training broke\n")
+    summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    assert summary.finished == [cell.name] and best.stat().st_mtime_ns != stamp
+    assert read_json(cell / "done.json")["steps"] == steps
+    assert [row["step"] for row in csv.DictReader(open(cell / "train" / "train.csv"))][0] == "1"
+
+
+def test_a_resumed_cell_records_the_seconds_of_every_process_that_trained_it(smoke):
+    import torch
+
+    from synthglass.engine import checkpoint as checkpoints
+
+    out, config, _ = smoke
+    cell = sorted((out / "cells").glob("pretrain_finetune-*"))[0]
+    # The process that trained the cell stopped after its last checkpoint, before done.json: it
+    # stands for an hour of training.
+    last = cell / "train" / "last.pt"
+    payload = torch.load(last, weights_only=True)
+    assert payload["progress"]["seconds"] > 0
+    payload["progress"]["seconds"] = 3600.0
+    checkpoints.save(last, {key: value for key, value in payload.items() if key != "format"})
+    for name in ("metrics.json", "done.json"):
+        (cell / name).unlink()
+    started = time.perf_counter()
+    summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    wall = time.perf_counter() - started
+    assert summary.finished == [cell.name]
+    seconds = read_json(cell / "metrics.json")["info"]["train_seconds"]
+    assert 3600.0 <= seconds < 3600.0 + wall and read_json(cell / "done.json")["seconds"] == seconds
+    (row,) = [row for row in read_results(out) if row["cell_id"] == cell.name]
+    assert float(row["train_seconds"]) == seconds
+
+
 def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
     out, _, _ = smoke
     missing = tmp_path / "missing_backbone.pth"
@@ -681,7 +740,9 @@ def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke,
     short = run("short", 1)
     before = [losses(folder) for folder in short]
     assert len(before[0]) == 3  # 6 training renders, batch 2
+    started = time.perf_counter()
     longer = run("longer", 2)
+    wall = time.perf_counter() - started
     for short_folder, long_folder, short_losses in zip(short, longer, before):
         assert long_folder.name != short_folder.name
         assert any(f"continues {short_folder.name}" in line for line in LOG)
@@ -689,6 +750,10 @@ def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke,
         assert read_json(long_folder / "done.json")["epochs"] == 2
         assert losses(short_folder) == short_losses  # copied, not moved on
         assert read_json(long_folder / "continues.json")["from"] == short_folder.name
+        # Its seconds are the shorter run's (carried by the copied last.pt), counted once, and its own.
+        short_seconds = read_json(short_folder / "done.json")["seconds"]
+        assert read_json(long_folder / "continues.json")["seconds"] == short_seconds
+        assert short_seconds < read_json(long_folder / "done.json")["seconds"] < short_seconds + wall
     # Any other difference (here the seed) starts from scratch.
     run("reseeded", 2, "matrix.seeds=[1]")
     assert not any("continues" in line for line in LOG)

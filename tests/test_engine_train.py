@@ -8,6 +8,7 @@ import math
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -281,6 +282,36 @@ def test_resume_repeats_the_uninterrupted_losses(rendered, tmp_path):
     state_broken = torch.load(broken / "last.pt", weights_only=True)
     assert all(torch.equal(state_whole["model"][k], state_broken["model"][k]) for k in state_whole["model"])
     assert state_broken["progress"]["finished"] is True
+
+
+def test_a_resumed_run_reports_the_seconds_of_every_process_that_trained_it(rendered, tmp_path):
+    settings = ("train.max_steps=null", "train.epochs=2", "train.checkpoint_every=3")
+    run = tmp_path / "run"
+
+    def kill_at_step_4(step: int) -> None:
+        if step == 4:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        train(smoke_config(rendered, *settings), run, device="cpu", origin="test", on_step=kill_at_step_4)
+    payload = torch.load(run / "last.pt", weights_only=True)
+    first = payload["progress"]["seconds"]
+    assert payload["progress"]["step"] == 3 and first > 0  # the first process, up to its checkpoint
+    # The first process stands for a long one (an hour), so that its share cannot hide in this one's.
+    payload["progress"]["seconds"] = 3600.0
+    checkpoints.save(run / "last.pt", {key: value for key, value in payload.items() if key != "format"})
+    started = time.perf_counter()
+    summary = train(smoke_config(rendered, *settings), run, resume=True, device="cpu", origin="test")
+    second = time.perf_counter() - started
+    assert summary["steps"] == 4 and summary["finished"]
+    assert 3600.0 < summary["seconds"] < 3600.0 + second
+    assert torch.load(run / "last.pt", weights_only=True)["progress"]["seconds"] == pytest.approx(summary["seconds"],
+                                                                                                  abs=1.0)
+    # A finished run resumed again trains nothing and reports the same total.
+    again = train(smoke_config(rendered, *settings), run, resume=True, device="cpu", origin="test")
+    assert again["steps"] == 4
+    assert again["seconds"] == pytest.approx(torch.load(run / "last.pt", weights_only=True)["progress"]["seconds"],
+                                             abs=0.1)
 
 
 def test_a_run_that_hit_its_epoch_cap_resumes_under_a_higher_cap_as_if_it_had_had_it(rendered, tmp_path):

@@ -9,7 +9,8 @@ objects): it holds
 - `model`, `optimizer`, `scheduler`, `scaler` state dicts (`scaler` empty without fp16);
 - `rng`: {"torch": uint8 tensor, "cuda": [uint8 tensors]};
 - `progress`: {"epoch", "batch", "step", "nonfinite_steps", "best_value", "best_epoch",
-  "finished"}: the next epoch and batch to run, the optimiser steps done, and the selection state.
+  "finished", "seconds"}: the next epoch and batch to run, the optimiser steps done, the selection
+  state, and the training seconds of every process that trained the run up to this checkpoint.
 
 Files are written to a temporary name in the same folder, flushed to disk, then renamed over
 the target (`os.replace`), so a run killed while saving leaves the previous file intact.

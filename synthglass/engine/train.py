@@ -9,7 +9,9 @@ A run folder holds `config.yaml` (the resolved config), `model.yaml` (every arch
 Resume restores the model, optimiser, scheduler, loss scaler, the torch RNG state of every
 process, the step, the epoch and the position inside it; the data order and augmentation are
 functions of (seed, epoch, position) (see `engine.data`), so a resumed run repeats the losses of
-an uninterrupted one. A NaN or Inf loss or gradient norm skips its step on every process; after
+an uninterrupted one. The checkpoint also holds the training seconds so far (`progress["seconds"]`),
+so a run's summary counts the time of every process that trained it: each earlier process up to
+its last checkpoint, and this one (a checkpoint written before the field existed counts as 0 s). A NaN or Inf loss or gradient norm skips its step on every process; after
 `train.max_nonfinite_steps` skipped steps the run stops with a `TrainingError`.
 """
 
@@ -89,7 +91,8 @@ class Trainer:
         self.scaler = torch.amp.GradScaler("cuda", enabled=self.amp != "off"
                                            and evaluate.amp_dtype(self.amp) == torch.float16)
         self.progress = {"epoch": 0, "batch": 0, "step": 0, "nonfinite_steps": 0, "skipped_samples": 0,
-                         "best_value": None, "best_epoch": None, "finished": False}
+                         "best_value": None, "best_epoch": None, "finished": False, "seconds": 0.0}
+        self._clock: tuple[float, float] | None = None  # (perf_counter at the loop's start, seconds before it)
         if init is not None:
             self._load_init(init)
         if payload is not None:
@@ -194,7 +197,7 @@ class Trainer:
             "train_config": config_to_dict(self.config),
             "config_origin": self.origin,
             "model": model.state_dict(),
-            "progress": dict(self.progress),
+            "progress": {**self.progress, "seconds": self.seconds()},
         }
         if full:
             payload["optimizer"] = self.optimizer.state_dict()
@@ -207,6 +210,14 @@ class Trainer:
         if self.context.is_main:
             checkpoints.save(self.out / "last.pt", {**self._payload(full=True), "rng": states})
         distributed.barrier(self.context)
+
+    def seconds(self) -> float:
+        """Training seconds of the run: those of the processes before this one (from the
+        checkpoint resumed) plus this process's time in the loop so far."""
+        if self._clock is None:
+            return float(self.progress["seconds"])
+        started, before = self._clock
+        return before + time.perf_counter() - started
 
     # ------------------------------------------------------------------ steps
 
@@ -314,7 +325,7 @@ class Trainer:
         world = self.context.world_size
         results: dict = {}
         stopped = False
-        started = time.perf_counter()
+        self._clock = (time.perf_counter(), float(self.progress["seconds"]))
         while self.progress["epoch"] < train.epochs and not stopped and not self.progress.get("plateau"):
             epoch = self.progress["epoch"]
             batches = self.epoch_batches(epoch, start=self.progress["batch"])
@@ -372,7 +383,7 @@ class Trainer:
                 "skipped_samples": self.progress["skipped_samples"], "best_value": self.progress["best_value"],
                 "best_epoch": self.progress["best_epoch"], "plateau": bool(self.progress.get("plateau")),
                 "validation": results,
-                "seconds": time.perf_counter() - started, "out": str(self.out),
+                "seconds": self.seconds(), "out": str(self.out),
                 "is_main": self.context.is_main}
 
     def _print_epoch(self, epoch: int, results: dict) -> None:

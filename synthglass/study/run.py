@@ -9,8 +9,9 @@ the same test split of the target domain, and the tables and plots that compare 
 (`study.data`, `<cache>/pretrain/<job id>/`) and are shared between cells.
 
 A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
-(its last.pt), and retries failed cells from scratch. A cell that fails is recorded (error.txt,
-status "failed" in results.csv) and the rest still run. A pretraining or a cell's run that differs
+(its last.pt), and retries failed cells: a training that had not finished starts over, a finished
+one (done.json and train/best.pt) is kept and only what failed after it runs again. A cell that
+fails is recorded (error.txt, status "failed" in results.csv) and the rest still run. A pretraining or a cell's run that differs
 from a finished one only by a higher `train.epochs` starts from a copy of it (its first epochs).
 Each cell selects its checkpoint (`best.pt`) on a validation split only: pretraining on the
 renders' validation split, runs with real data on the real validation sequences; the test split
@@ -161,10 +162,7 @@ class StudyRunner:
 
     def _run_cell(self, cell: CellSpec, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
-        fresh = (folder / "error.txt").is_file()  # a failed attempt starts over
-        if fresh:
-            shutil.rmtree(folder / "train", ignore_errors=True)
-            (folder / "error.txt").unlink()
+        _clear_failure(folder, self.log)
         write_json_atomic(folder / "cell.json", self._cell_record(cell))
         info = {"pretrain_seconds": None, "train_seconds": None, "train_steps": None}
         checkpoint = None
@@ -202,9 +200,7 @@ class StudyRunner:
         folder = self.cache / "pretrain" / job_id
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            if (folder / "error.txt").is_file():
-                shutil.rmtree(folder / "train", ignore_errors=True)
-                (folder / "error.txt").unlink()
+            _clear_failure(folder, self.log)
             train = self.planner.pretrain_config(job)
             identity = self.planner.identity(train)
             write_json_atomic(folder / "job.json",
@@ -260,7 +256,7 @@ class StudyRunner:
         from synthglass.engine.train import train as train_run
 
         done, run = folder / "done.json", folder / "train"
-        if done.is_file() and (run / "best.pt").is_file():
+        if finished_training(folder):
             return run / "best.pt", _read_json(done)
         resolved = study_cells.resolve_roots(train, self.target, self.sets.view)
         if self.threads is not None:
@@ -273,9 +269,9 @@ class StudyRunner:
         if not best.is_file():
             raise UserError(f"{run}: no best.pt (no validation quantity was finite, or there is no "
                             "validation split): the cell has no checkpoint selected on validation data")
+        # `seconds` is the run's whole training time: every process that trained it, and the shorter
+        # run it continues (its last.pt, copied, carries that run's seconds).
         summary = {key: value for key, value in summary.items() if key != "validation"}
-        if (folder / "continues.json").is_file():  # the seconds of the shorter run it started from count
-            summary["seconds"] += _read_json(folder / "continues.json")["seconds"]
         write_json_atomic(done, summary)
         return best, summary
 
@@ -462,6 +458,26 @@ class StudyRunner:
             if done.is_file():
                 total += float(_read_json(done).get("seconds") or 0.0)
         return total
+
+
+def finished_training(folder: Path) -> bool:
+    """Whether the run of a cell or pretraining folder is finished: done.json (written once the run
+    has ended) and the checkpoint it selected, train/best.pt."""
+    return (folder / "done.json").is_file() and (folder / "train" / "best.pt").is_file()
+
+
+def _clear_failure(folder: Path, log) -> None:
+    """Before retrying a folder whose last attempt failed (error.txt): a training that had not
+    finished starts over (its run folder is removed), a finished one is kept, so that only the
+    step that failed after it (the evaluation, a later write) runs again."""
+    if not (folder / "error.txt").is_file():
+        return
+    if finished_training(folder):
+        log(f"  {folder.name}: the last attempt failed after its training had finished: training kept")
+    else:
+        shutil.rmtree(folder / "train", ignore_errors=True)
+        (folder / "done.json").unlink(missing_ok=True)
+    (folder / "error.txt").unlink()
 
 
 def record_error(folder: Path, error: Exception) -> str:
