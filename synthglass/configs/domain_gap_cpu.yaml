@@ -35,7 +35,10 @@ proxy_target:
       jpeg_probability: 0.8
       jpeg_quality: [50, 85]
   n: 320                  # 240 training frames (60 sequences), 80 test frames
-  seed: 1000
+  # A proxy no recipe choice has seen: the recipe (resolution, encoder, clipping, cnn_grid, the
+  # fine-tuning rate and patience) was chosen on frames of the seed-1000 proxy, 41 of them in its
+  # test split; seed 2000 draws other scenes, so its test frames are read once, for the tables.
+  seed: 2000
   test_fraction: 0.25
   frames_per_sequence: 4
   render: {width: 224, height: 182, workers: 2}
