@@ -7,7 +7,7 @@ Every run must have trained on the same single data source (a render run or a GS
 same split settings; the baselines (everything glass, everything background, a constant glass
 depth equal to the training split's median: `synthglass.study.baselines`) are measured on that
 source's validation split at the first run's training size, by the evaluation code of the study.
-Draws validation metric against training images seen (`synthglass.study.report`), and writes a
+Draws validation metric against training images seen (`synthglass.study.plots`), and writes a
 markdown table of each run's best validation row (by its select_metric) and of the baselines.
 """
 
@@ -22,7 +22,7 @@ import torch
 import yaml
 
 from synthglass.study import baselines
-from synthglass.study import report
+from synthglass.study import plots
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,9 +58,9 @@ def main(argv: list[str] | None = None) -> int:
                                               split="val", test_fraction=test_fraction)
         levels[name] = result["metrics"]
         images = result["test_images"]
-    curves = {label: report.validation_curve(folder / "val.csv", config["data"]["batch_size"])
+    curves = {label: plots.validation_curve(folder / "val.csv", config["data"]["batch_size"])
               for folder, label, config in runs}
-    report.plot_learning_curves(args.out, curves, metrics, args.title, levels)
+    plots.plot_learning_curves(args.out, curves, metrics, args.title, levels)
     lines = [f"Validation split of {root}: {images} images at {width} x {height}.", "",
              "| run | best after (images) | " + " | ".join(metrics) + " |",
              "| --- | ---: | " + " | ".join("---:" for _ in metrics) + " |"]

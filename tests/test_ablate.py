@@ -27,8 +27,10 @@ from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
 from synthglass.study import cells as study_cells
 from synthglass.study import data as study_data
-from synthglass.study import report as study_report
+from synthglass.study import aggregate, results_csv, results_md
+from synthglass.study import plots as study_plots
 from synthglass.study import run as study_run
+from synthglass.study.rows import CellRow
 from synthglass.study.sources import BASELINE_TITLES, SOURCES
 from synthglass.study.sources import title as source_title
 from synthglass.study.study_config import PROXY_LABEL, load_config
@@ -282,7 +284,7 @@ def test_renders_for_training_counts_the_split():
 BUDGET_GROUPS = ("real_only-0.5", "real_only-1.0", "pretrain_finetune-0.5", "pretrain_finetune-1.0")
 
 
-def fake_rows() -> list[study_report.CellRow]:
+def fake_rows() -> list[CellRow]:
     """Two sources x two fractions x two seeds, a failed seed, and a knob pair, with metrics made
     up so that the best of every column is known: real_only at 100 % for IoU, delta1 and abs_rel."""
     rows = []
@@ -292,16 +294,16 @@ def fake_rows() -> list[study_report.CellRow]:
         for seed, shift in ((0, -0.01), (1, 0.01)):
             metrics = {name: 0.5 for name in METRIC_NAMES}
             metrics.update(iou=iou + shift, abs_rel=abs_rel + shift, delta1=delta1 + shift, ber=10 * abs_rel)
-            rows.append(study_report.CellRow(f"{source}-{fraction}-{seed}", f"{source}-{fraction}", source,
-                                              seed, real_fraction=fraction, status="finished",
-                                              metrics=metrics))
-    rows.append(study_report.CellRow("mixed-0.5-0", "mixed-0.5", "mixed", 0, real_fraction=0.5,
-                                      status="failed", error="UserError: something broke"))
+            rows.append(CellRow(f"{source}-{fraction}-{seed}", f"{source}-{fraction}", source,
+                                 seed, real_fraction=fraction, status="finished",
+                                 metrics=metrics))
+    rows.append(CellRow("mixed-0.5-0", "mixed-0.5", "mixed", 0, real_fraction=0.5,
+                         status="failed", error="UserError: something broke"))
     for knob, iou in ((None, 0.5), ("lighting", 0.4)):
         metrics = {name: 0.5 for name in METRIC_NAMES}
         metrics.update(iou=iou, abs_rel=0.3 if knob else 0.2)
-        rows.append(study_report.CellRow(f"so-{knob}", f"so-{knob}", "synthetic_only", 0, synthetic_size=10,
-                                          knob_off=knob, status="finished", metrics=metrics))
+        rows.append(CellRow(f"so-{knob}", f"so-{knob}", "synthetic_only", 0, synthetic_size=10,
+                             knob_off=knob, status="finished", metrics=metrics))
     return rows
 
 
@@ -311,11 +313,11 @@ def table_lines(markdown: str, heading: str) -> list[list[str]]:
 
 
 def test_markdown_mean_spread_and_bold_best():
-    groups = study_report.group_rows(fake_rows())
+    groups = aggregate.group_rows(fake_rows())
     table = [groups[g] for g in (*BUDGET_GROUPS, "mixed-0.5")]
-    study = study_report.ReportTables("Study", "real data", False, sources=table)
+    study = results_md.ReportTables("Study", "real data", False, sources=table)
     metrics = ["iou", "abs_rel", "delta1", "ber"]
-    text = study_report.render_markdown(study, metrics, metrics, {})
+    text = results_md.render_markdown(study, metrics, metrics, {})
     lines = table_lines(text, "## Training sources and real-data budget")
     header, rows = lines[0], lines[2:]
     assert len(rows) == 5
@@ -331,24 +333,86 @@ def test_markdown_mean_spread_and_bold_best():
 
 
 def test_knob_contribution_sign_and_pairing():
-    groups = study_report.group_rows(fake_rows())
+    groups = aggregate.group_rows(fake_rows())
     on, off = groups["so-None"], groups["so-lighting"]
-    assert study_report.contribution(on, off, "iou")[0] == pytest.approx(0.1)      # 0.5 - 0.4
-    assert study_report.contribution(on, off, "abs_rel")[0] == pytest.approx(0.1)  # the error grew by 0.1
+    assert aggregate.contribution(on, off, "iou")[0] == pytest.approx(0.1)      # 0.5 - 0.4
+    assert aggregate.contribution(on, off, "abs_rel")[0] == pytest.approx(0.1)  # the error grew by 0.1
     # Seeds pair up: seed 0 gains 0.10, seed 1 gains 0.30, seed 2 has no knob-off run.
     def group(knob, ious):
-        rows = [study_report.CellRow(f"{knob}{seed}", str(knob), "synthetic_only", seed, knob_off=knob,
-                                      status="finished", metrics={"iou": iou}) for seed, iou in ious.items()]
-        return study_report.group_rows(rows)[str(knob)]
+        rows = [CellRow(f"{knob}{seed}", str(knob), "synthetic_only", seed, knob_off=knob,
+                         status="finished", metrics={"iou": iou}) for seed, iou in ious.items()]
+        return aggregate.group_rows(rows)[str(knob)]
     on, off = group(None, {0: 0.5, 1: 0.9, 2: 0.7}), group("camera", {0: 0.4, 1: 0.6})
-    mean, spread = study_report.contribution(on, off, "iou")
+    mean, spread = aggregate.contribution(on, off, "iou")
     assert mean == pytest.approx(0.2) and spread == pytest.approx(float(np.std([0.1, 0.3], ddof=1)))
+
+
+def seeds_of(source: str, pretrainings: list[str | None], iou: float = 0.5, own_run: bool = True,
+             knob: str | None = None) -> list[CellRow]:
+    """A finished cell per seed of one group, seed i starting from pretraining job pretrainings[i]."""
+    return [CellRow(f"{source}-{knob}-s{seed}", f"{source}-{knob}", source, seed, knob_off=knob,
+                    status="finished", metrics={"iou": iou + 0.01 * seed}, pretraining=job, own_run=own_run)
+            for seed, job in enumerate(pretrainings)]
+
+
+def test_the_spread_says_what_it_is_over():
+    assert aggregate.spread_over(seeds_of("real_only", [None] * 3)) == "3 training seeds"
+    assert aggregate.spread_over(seeds_of("pretrain_finetune", ["p0", "p1", "p2"])) == \
+        "3 seeds, each with its own pretraining"
+    assert aggregate.spread_over(seeds_of("pretrain_finetune", ["p0"] * 3)) == \
+        "3 fine-tuning seeds of one pretraining"
+    assert aggregate.spread_over(seeds_of("pretrain_finetune", ["p0", "p0", "p1"])) == \
+        "3 fine-tuning seeds of 2 pretrainings"
+    assert aggregate.spread_over(seeds_of("synthetic_only", ["p0", "p1"], own_run=False)) == \
+        "2 pretraining seeds"
+    assert aggregate.spread_over(seeds_of("synthetic_only", ["p0", "p0"], own_run=False)) == \
+        "2 evaluations of one pretraining"
+    assert aggregate.spread_over(seeds_of("baseline:untrained", [None] * 3, own_run=False)) == \
+        "3 seeds of the initial weights"
+    assert aggregate.spread_over(seeds_of("real_only", [None])) == ""  # one seed: no spread
+    # Only finished seeds count: a failed one is not part of the spread.
+    rows = seeds_of("pretrain_finetune", ["p0", "p1", "p2"])
+    rows[2].status = "failed"
+    group = aggregate.group_rows(rows)["pretrain_finetune-None"]
+    assert aggregate.spread_over(group.finished) == "2 seeds, each with its own pretraining"
+    # results.md says it per row, beside the value it qualifies.
+    own = aggregate.group_rows(seeds_of("pretrain_finetune", ["p0", "p1", "p2"]))["pretrain_finetune-None"]
+    shared = aggregate.group_rows(seeds_of("pretrain_finetune", ["q"] * 3, knob="lighting"))[
+        "pretrain_finetune-lighting"]
+    study = results_md.ReportTables("Study", "real data", False, knobs=[
+        ("pretrain_finetune", own, None), ("pretrain_finetune", shared, own)])
+    text = results_md.render_markdown(study, ["iou"], ["iou"], {})
+    header, _, *lines = table_lines(text, "## Leave-one-out randomisation")
+    column = header.index(results_md.SPREAD_COLUMN)
+    assert [line[column] for line in lines] == ["3 seeds, each with its own pretraining",
+                                                "3 fine-tuning seeds of one pretraining"]
+    assert lines[0][header.index("IoU ↑")] == f"**0.510 ± {0.01:.3f}**"
+    # What a knob buys pairs the seeds of both rows: their spreads differ, so both are named.
+    header, _, line = table_lines(text, "positive = the knob helps):")
+    assert line[header.index(results_md.SPREAD_COLUMN)] == (
+        "3 seeds, each with its own pretraining (every knob on), "
+        "3 fine-tuning seeds of one pretraining (knob off)")
+    assert "over training seeds" not in text
+
+
+def test_stored_paths_are_relative_to_the_study_folder(tmp_path, monkeypatch):
+    from synthglass.study.stored_paths import relative_path, study_path
+
+    study = tmp_path / "runs" / "study"
+    assert relative_path(study / "cells" / "a" / "cell.json", study) == "cells/a/cell.json"
+    assert relative_path(tmp_path / "cache" / "best.pt", study) == "../../cache/best.pt"  # outside: relative
+    monkeypatch.chdir(tmp_path)  # a study folder given relative to the working directory
+    assert relative_path(Path("runs/study/cells/b.pt"), Path("runs/study")) == "cells/b.pt"
+    assert relative_path(tmp_path / "runs" / "study" / "cells" / "b.pt", Path("runs/study")) == "cells/b.pt"
+    assert study_path("../../cache/best.pt", study).resolve() == (tmp_path / "cache" / "best.pt")
+    older = tmp_path / "old" / "best.pt"  # records written before paths were relative
+    assert study_path(str(older), study) == older
 
 
 def test_csv_holds_every_cell_and_metric(tmp_path):
     rows = fake_rows()
     path = tmp_path / "results.csv"
-    study_report.write_csv(path, rows, list(METRIC_NAMES), PROXY_LABEL)
+    results_csv.write_csv(path, rows, list(METRIC_NAMES), PROXY_LABEL)
     with open(path, newline="") as handle:
         read = list(csv.DictReader(handle))
     assert len(read) == len(rows)
@@ -363,8 +427,8 @@ def cell_with_groups(source: str, seed: int, groups: dict[str, tuple[float, floa
     """A finished cell with per-test-group (iou, abs_rel, images, depth_images)."""
     test_groups = {name: {"iou": iou, "abs_rel": abs_rel, "images": n, "depth_images": depth_n}
                    for name, (iou, abs_rel, n, depth_n) in groups.items()}
-    return study_report.CellRow(f"{source}-{seed}", source, source, seed, real_fraction=1.0,
-                                status="finished", test_groups=test_groups)
+    return CellRow(f"{source}-{seed}", source, source, seed, real_fraction=1.0,
+                   status="finished", test_groups=test_groups)
 
 
 def test_hardest_test_groups_and_the_rest_are_pooled_over_their_images(tmp_path):
@@ -375,29 +439,29 @@ def test_hardest_test_groups_and_the_rest_are_pooled_over_their_images(tmp_path)
                                              "easy": (0.6, 0.4, 5, 5)}),
             cell_with_groups("synthetic_only", 0, {"far": (0.3, 1.0, 4, 2), "near": (0.1, 0.5, 1, 1),
                                                   "easy": (0.9, 0.1, 5, 5)})]
-    groups = study_report.group_rows(rows)
+    groups = aggregate.group_rows(rows)
     both = [groups["real_only"], groups["synthetic_only"]]
-    assert study_report.hardest_test_groups(both, "abs_rel", 2) == ["far", "near"]  # means 2.0, 0.7, 0.23
-    assert study_report.hardest_test_groups(both, "iou", 1) == ["far"]  # means 0.3, 0.43, 0.77
+    assert aggregate.hardest_test_groups(both, "abs_rel", 2) == ["far", "near"]  # means 2.0, 0.7, 0.23
+    assert aggregate.hardest_test_groups(both, "iou", 1) == ["far"]  # means 0.3, 0.43, 0.77
     # Depth metrics weigh a group by its images with depth, segmentation ones by all its images.
-    assert study_report.pooled(rows[0], "abs_rel", ["far", "easy"]) == pytest.approx((2 * 2.0 + 5 * 0.2) / 7)
-    assert study_report.pooled(rows[0], "iou", ["far", "easy"]) == pytest.approx((4 * 0.2 + 5 * 0.8) / 9)
-    assert math.isnan(study_report.pooled(rows[0], "abs_rel", ["missing"]))
+    assert aggregate.pooled(rows[0], "abs_rel", ["far", "easy"]) == pytest.approx((2 * 2.0 + 5 * 0.2) / 7)
+    assert aggregate.pooled(rows[0], "iou", ["far", "easy"]) == pytest.approx((4 * 0.2 + 5 * 0.8) / 9)
+    assert math.isnan(aggregate.pooled(rows[0], "abs_rel", ["missing"]))
     described = [(["real only"], groups["real_only"]), (["zero-shot"], groups["synthetic_only"])]
-    table = study_report.hardest_groups_table(described, ["source"], "abs_rel", 1).splitlines()
+    table = results_md.hardest_groups_table(described, ["source"], "abs_rel", 1).splitlines()
     assert table[0] == "| source | far (2) | rest (6) | all (8) |"
     cells = [cell.strip() for cell in table[2].strip("|").split("|")]
     rest = [(1 * 0.9 + 5 * 0.2) / 6, (1 * 0.7 + 5 * 0.4) / 6]
     spread = float(np.std(rest, ddof=1))
     assert cells[1] == f"2.500 ± {float(np.std([2.0, 3.0], ddof=1)):.3f}"
     assert cells[2] == f"{np.mean(rest):.3f} ± {spread:.3f}"
-    study = study_report.ReportTables("Study", "real data", False, sources=list(groups.values()),
+    study = results_md.ReportTables("Study", "real data", False, sources=list(groups.values()),
                                       hardest_groups=1)
-    text = study_report.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
+    text = results_md.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
     assert "## Hardest test groups" in text and "### Abs. Rel. ↓" in text and "### IoU ↑" in text
     study.hardest_groups = 0
-    assert "Hardest test groups" not in study_report.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
-    study_report.write_group_csv(tmp_path / "groups.csv", rows, ["iou", "abs_rel"])
+    assert "Hardest test groups" not in results_md.render_markdown(study, ["iou"], ["iou", "abs_rel"], {})
+    results_csv.write_group_csv(tmp_path / "groups.csv", rows, ["iou", "abs_rel"])
     with open(tmp_path / "groups.csv", newline="") as handle:
         read = list(csv.DictReader(handle))
     assert len(read) == 9 and {r["test_group"] for r in read} == {"far", "near", "easy"}
@@ -408,10 +472,10 @@ def test_the_hardest_sheet_takes_each_metrics_hardest_groups_rank_by_rank():
     # abs_rel is worst on a, then b, then c; iou is worst on c, then b, then a.
     scores = {"a": (0.9, 3.0, 1, 1), "b": (0.5, 2.0, 1, 1), "c": (0.1, 1.0, 1, 1)}
     rows = [cell_with_groups("real_only", 0, scores)]
-    groups = list(study_report.group_rows(rows).values())
-    assert study_report.sheet_test_groups(groups, ["abs_rel", "iou"], 2) == ["a", "c", "b"]
-    assert study_report.sheet_test_groups(groups, ["abs_rel", "iou"], 1) == ["a", "c"]
-    assert study_report.sheet_test_groups(groups, ["abs_rel"], 0) == []
+    groups = list(aggregate.group_rows(rows).values())
+    assert aggregate.sheet_test_groups(groups, ["abs_rel", "iou"], 2) == ["a", "c", "b"]
+    assert aggregate.sheet_test_groups(groups, ["abs_rel", "iou"], 1) == ["a", "c"]
+    assert aggregate.sheet_test_groups(groups, ["abs_rel"], 0) == []
 
 
 def assert_png(path: Path) -> None:
@@ -422,18 +486,88 @@ def assert_png(path: Path) -> None:
 
 
 def test_plots_from_made_up_metrics(tmp_path):
-    groups = study_report.group_rows(fake_rows())
+    groups = aggregate.group_rows(fake_rows())
     sources = [groups[g] for g in BUDGET_GROUPS]
     metrics = ["iou", "delta1", "abs_rel"]
-    assert study_report.plot_real_fraction(tmp_path / "f.png", sources, metrics, "fractions")
-    assert study_report.plot_synthetic_size(tmp_path / "s.png", [groups["so-None"]], metrics, "sizes")
+    assert study_plots.plot_real_fraction(tmp_path / "f.png", sources, metrics, "fractions")
+    assert study_plots.plot_synthetic_size(tmp_path / "s.png", [groups["so-None"]], metrics, "sizes")
     pairs = [("synthetic_only", groups["so-lighting"], groups["so-None"])]
-    assert study_report.plot_knobs(tmp_path / "k.png", pairs, metrics, "knobs")
+    assert study_plots.plot_knobs(tmp_path / "k.png", pairs, metrics, "knobs")
     for name in ("f.png", "s.png", "k.png"):
         assert_png(tmp_path / name)
     nothing = [groups["mixed-0.5"]]
-    assert not study_report.plot_real_fraction(tmp_path / "none.png", nothing, metrics, "nothing")
+    assert not study_plots.plot_real_fraction(tmp_path / "none.png", nothing, metrics, "nothing")
     assert not (tmp_path / "none.png").exists()
+
+
+def test_a_study_renders_only_in_its_data_step(tmp_path):
+    """Constructing a study and writing its outputs render nothing; a training config's data roots
+    map to folders that must exist (a missing one is an error naming it, not a render)."""
+    config = load_config(SMOKE)
+    out = tmp_path / "study"
+    study = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet)
+    assert not out.exists()
+    study.write_outputs()  # what --report-only does before anything ran
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv", "results.md", "results_by_group.csv"]
+    assert [row["status"] for row in read_results(out)] == ["pending"] * len(study.cells)
+    cell = next(cell for cell in study.cells if cell.source == "pretrain_finetune")
+    pretraining = study.planner.pretrain_config(study_cells.pretrain_of(cell, config))
+    (knob, n), = study_cells.synthetic_sets(pretraining)
+    with pytest.raises(UserError, match=re.escape(f"{study.sets.view_folder(knob, n)} does not exist")):
+        study_cells.resolve_roots(pretraining, study.target, study.sets.view_folder)
+    with pytest.raises(UserError, match="<target>: its folder .* does not exist"):
+        study_cells.resolve_roots(study.planner.cell_config(cell), study.target, study.sets.view_folder)
+    assert not study.cache.exists()
+
+
+def finish_with_made_up_metrics(study, cell, iou: float) -> None:
+    """A metrics.json as a finished cell leaves it (no training behind it)."""
+    import json
+
+    folder = study.out / "cells" / study.ids[cell]
+    folder.mkdir(parents=True)
+    metrics = {name: 0.5 for name in METRIC_NAMES}
+    metrics["iou"] = iou
+    record = {"format": study_run.CELL_FORMAT, "cell_id": study.ids[cell], "checkpoint": None,
+              "metrics": metrics, "info": {}, "eval": {"groups": {}}}
+    (folder / "metrics.json").write_text(json.dumps(record))
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_each_row_says_what_its_spread_is_over_from_the_cells_pretrainings(tmp_path, shared):
+    """The CPU study shares one pretraining per pool outside the main pool: those rows spread over
+    fine-tuning seeds only, the main pool's over seeds that each pretrain."""
+    config = load_config(CPU, [f"matrix.share_pretraining={str(shared).lower()}"])
+    study = study_run.StudyRunner(config, tmp_path / "study", str(CPU), device="cpu", log=quiet)
+    for cell in study.cells:
+        if cell.real_fraction != 0.25:  # leaves the contact sheet out (it needs checkpoints)
+            finish_with_made_up_metrics(study, cell, 0.4 + 0.01 * cell.seed)
+    study.write_outputs()
+    text = (study.out / "results.md").read_text()
+    spread = {}
+    for heading in ("## Training sources and real-data budget", "## Synthetic scale",
+                    "## Leave-one-out randomisation"):
+        header, _, *lines = table_lines(text, heading)
+        column = header.index(results_md.SPREAD_COLUMN)
+        spread[heading.split()[1]] = {" / ".join(line[:3]): line[column] for line in lines}
+    finetuning = "synthetic pretraining + real fine-tuning"
+    assert spread["Training"]["real only / 10 % / –"] == "3 training seeds"
+    assert spread["Training"]["synthetic only (zero-shot) / – / 1000"] == "3 pretraining seeds"
+    assert spread["Training"][f"{finetuning} / 10 % / 1000"] == "3 seeds, each with its own pretraining"
+    assert spread["Training"][f"{finetuning} / 25 % / 1000"] == "–"  # nothing finished
+    assert spread["Synthetic"][f"{finetuning} / 1000 / 10 %"] == "3 seeds, each with its own pretraining"
+    outside = "3 fine-tuning seeds of one pretraining" if shared else "3 seeds, each with its own pretraining"
+    for size in (250, 500):
+        assert spread["Synthetic"][f"{finetuning} / {size} / 10 %"] == outside
+    for knob in config.matrix.knobs:
+        assert spread["Leave-one-out"][f"{knob} / {finetuning} / 10 %"] == outside
+    header, _, *contributions = table_lines(text, "positive = the knob helps):")
+    assert {line[header.index(results_md.SPREAD_COLUMN)] for line in contributions} == {outside}
+    # The text comes from the cells' pretraining jobs: one job behind every seed of a shared row.
+    scale_250 = [cell for cell in study.cells if cell.synthetic_size == 250 and cell.knob is None]
+    jobs = {study.planner.pretrain_id(study_cells.pretrain_of(cell, config)) for cell in scale_250}
+    assert len(jobs) == (1 if shared else len(config.matrix.seeds))
+    assert not study.cache.exists()  # writing the outputs rendered nothing
 
 
 # ----------------------------------------------------------------------------- end to end
@@ -453,8 +587,14 @@ def smoke(tmp_path_factory):
     real training split, one seed."""
     out = tmp_path_factory.mktemp("study") / "smoke"
     config = load_config(SMOKE)
+    LOG.clear()
     summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
+    SMOKE_LOG[:] = LOG
     return out, config, summary
+
+
+SMOKE_LOG: list[str] = []
+"""The log of the smoke fixture's run."""
 
 
 def read_results(out: Path) -> list[dict]:
@@ -501,6 +641,46 @@ def test_smoke_matrix_produces_all_outputs(smoke):
     rendered = config.proxy_target.n + sum(len(native.list_samples(pool)) for pool in pools)
     spent = re.search(rf"renders: {rendered} samples, ([0-9.]+) (s|min|h) of render worker time", text)
     assert len(pools) == 1 and spent and float(spent.group(1)) > 0  # the proxy's run and the pool's
+
+
+def test_smoke_renders_in_its_data_step_before_any_cell_runs(smoke):
+    start = SMOKE_LOG.index(next(line for line in SMOKE_LOG if line.startswith("data: ")))
+    first_cell = SMOKE_LOG.index(next(line for line in SMOKE_LOG if line.startswith("[1/")))
+    rendering = [number for number, line in enumerate(SMOKE_LOG) if "rendering" in line]
+    assert len(rendering) == 2 and all(start < number < first_cell for number in rendering)  # proxy, pool
+    assert "proxy target" in SMOKE_LOG[rendering[0]] and "synthetic pool" in SMOKE_LOG[rendering[1]]
+
+
+def test_smoke_results_store_paths_relative_to_the_study_folder(smoke):
+    out, _, _ = smoke
+    rows = read_results(out)
+    stored = [row[column] for row in rows for column in ("checkpoint", "config") if row[column]]
+    assert len(stored) == 2 * 4 + 4  # each cell: checkpoint and cell.json; each baseline: baselines.json
+    for path in stored:
+        assert not os.path.isabs(path) and "\\" not in path and not path.startswith(".."), path
+        assert (out / path).is_file(), path
+    assert {row["checkpoint"] for row in rows if row["source"] == "real_only"} == {
+        f"cells/{row['cell_id']}/train/best.pt" for row in rows if row["source"] == "real_only"}
+    assert str(out) not in (out / "results.csv").read_text()
+    for record in (out / "cells").glob("*/metrics.json"):
+        checkpoint = read_json(record)["checkpoint"]
+        assert not os.path.isabs(checkpoint) and (out / checkpoint).is_file()
+
+
+def test_a_moved_study_folder_rewrites_the_same_results_from_its_own_files(smoke, tmp_path, capsys):
+    out, _, _ = smoke
+    moved = tmp_path / "elsewhere" / "study"
+    shutil.copytree(out, moved)
+    (moved / "contact_sheet.png").unlink()
+    away = out.with_name(out.name + "-away")
+    out.rename(away)  # the original folder is gone while the copy writes its outputs
+    try:
+        assert main(["ablate", "--config", str(SMOKE), "--out", str(moved), "--report-only"]) == 0
+    finally:
+        away.rename(out)
+    assert (moved / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
+    assert (moved / "contact_sheet.png").is_file()  # drawn from the copy's own checkpoints
+    assert str(moved) in capsys.readouterr().out
 
 
 def test_smoke_per_group_scores_pool_back_to_the_whole_test_split(smoke):
@@ -621,6 +801,7 @@ def test_rerun_skips_finished_cells(smoke):
     assert summary.finished == [] and summary.failed == []
     assert sorted(summary.skipped) == sorted(first.finished)
     assert sum("finished earlier, skipped" in line for line in LOG) == len(stamps)
+    assert not any("rendering" in line for line in LOG)  # the data step found everything there
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     # A cell without metrics.json is evaluated again, from its finished run: not retrained.
     metrics = sorted(stamps)[0]
@@ -713,6 +894,24 @@ def test_a_failing_cell_is_recorded_and_the_rest_run(smoke, tmp_path):
     assert os.path.exists(study_out / "plot_real_fraction.png")
 
 
+def test_a_pool_that_fails_to_render_fails_only_the_cells_that_read_it(smoke, tmp_path):
+    out, _, _ = smoke
+    cache = tmp_path / "cache"
+    for folder in (out / "cache").glob("proxy_target-*"):
+        shutil.copytree(folder, cache / folder.name)  # the smoke study's proxy target; the pool is new
+    config = load_config(SMOKE, [
+        f"cache={cache}",
+        "synthetic.seed=7", "synthetic.render.variant=no_such_variant",
+        "matrix.sources=[synthetic_only, real_only]", "matrix.real_fractions=[1.0]"])
+    LOG.clear()
+    summary = study_run.StudyRunner(config, tmp_path / "study", "bad pool", device="cpu", log=quiet).run()
+    assert len(summary.failed) == 1 and summary.failed[0].startswith("synthetic_only-")
+    assert len(summary.finished) == 1 and summary.finished[0].startswith("real_only-")
+    assert any(line.startswith("  FAILED: the synthetic pool") and "no_such_variant" in line for line in LOG)
+    error = (tmp_path / "study" / "cells" / summary.failed[0] / "error.txt").read_text().splitlines()[0]
+    assert "was not rendered" in error and "no_such_variant" in error
+
+
 def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke, tmp_path):
     out, _, _ = smoke
     cache = tmp_path / "cache"
@@ -739,6 +938,9 @@ def test_a_run_with_a_higher_epoch_cap_continues_the_finished_shorter_one(smoke,
 
     short = run("short", 1)
     before = [losses(folder) for folder in short]
+    (zero_shot,) = [row for row in read_results(tmp_path / "study") if row["source"] == "synthetic_only"]
+    assert zero_shot["checkpoint"] == f"../cache/pretrain/{short[0].name}/train/best.pt"  # cache outside
+    assert (tmp_path / "study" / zero_shot["checkpoint"]).is_file()
     assert len(before[0]) == 3  # 6 training renders, batch 2
     started = time.perf_counter()
     longer = run("longer", 2)
@@ -771,7 +973,7 @@ def test_shards_partition_the_cells_and_keep_pretrainings_together(smoke):
         if job is not None:
             by_job.setdefault(job, set()).add(shard)
     assert by_job and all(len(shards) == 1 for shards in by_job.values())
-    folders = studies[0].prepare()  # everything is rendered already: returns the cached sets
+    folders = studies[0].prepare_data()  # everything is rendered already: returns the cached sets
     assert len(folders) == 1 and (folders[0] / ".complete").is_file()
     samples = [p for p in folders[0].iterdir() if p.is_dir()]
     assert samples and all(p.name.isdigit() for p in samples)

@@ -36,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from synthglass.errors import UserError
+    from synthglass.study.data import RenderFailed
     from synthglass.study.run import StudyRunner
     from synthglass.study.study_config import documented_config, load_config
 
@@ -52,13 +53,16 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--prepare and --report-only exclude each other")
     out = args.out if args.out is not None else Path("runs") / args.config.stem
     study = StudyRunner(config, out, str(args.config), device=args.device, threads=args.threads,
-                        shard=(shard.index, shard.count), build=not args.report_only)
+                        shard=(shard.index, shard.count))  # renders nothing yet
     if args.report_only:
         outputs = study.write_outputs()
         print("wrote " + ", ".join(outputs.values()))
         return 0
     if args.prepare:
-        folders = study.prepare()
+        folders = study.prepare_data()  # every cell's data, whatever --shard says
+        if study.render_failures:
+            raise RenderFailed(f"{len(study.render_failures)} synthetic set(s) could not be rendered: "
+                               f"{next(iter(study.render_failures.values()))}")
         print(f"ready: the target {study.target} and {len(folders)} synthetic set(s) under {study.cache}")
         return 0
     summary = study.run()

@@ -5,6 +5,12 @@
   class each;
 - `cells`: the cells the matrix asks for, their training configs and stable ids;
 - `data`: the renders, exports and proxy target a study caches and shares between cells;
-- `run`: `StudyRunner`, which runs the missing cells and writes the outputs;
-- `report`: results.csv, results.md and the plots.
+- `run`: `StudyRunner`, which renders the data the cells need (`prepare_data`, the one step that
+  renders), runs the missing cells and writes the outputs;
+- the outputs, each module one job: `outputs` (the step that reads the cells' folders and writes
+  everything below), `rows` (a cell and seed as the outputs show it), `stored_paths` (paths
+  relative to the study folder), `results_csv` (results.csv, results_by_group.csv), `aggregate`
+  (groups of seeds, means, spreads and what they are over, knob contributions, hardest test
+  groups), `results_md` (results.md's tables), `plots` (the PNG plots), `sheet` (the contact
+  sheets of test predictions), `baselines` (what the trained cells must beat).
 """

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from synthglass.engine import train_config
+from synthglass.errors import UserError
 from synthglass.identity import config_digest, result_identity
 from synthglass.study.data import renders_for_training
 from synthglass.study.sources import SOURCES, CellSource
@@ -137,8 +138,8 @@ def pretrain_of(cell: CellSpec, config: AblationConfig) -> PretrainSpec | None:
 
 
 class Planner:
-    """Training configs of cells and pretraining jobs, with their data folders filled in by the
-    callables `synthetic_root(knob, n)` and the target root."""
+    """Training configs of cells and pretraining jobs, their data roots as placeholders (the
+    target, a synthetic set) that `resolve_roots` maps to folders."""
 
     def __init__(self, config: AblationConfig, origin: str, target_identity: dict, synthetic_identity):
         self.config, self.origin = config, origin
@@ -242,14 +243,30 @@ def parse_synthetic_placeholder(root: str) -> tuple[str | None, int]:
     return (None if knob == ALL_KNOBS else knob), int(first[len("first"):])
 
 
-def resolve_roots(train: dict, target: Path, synthetic_root) -> dict:
-    """A copy of `train` with placeholder roots replaced by folders (`synthetic_root(knob, n)`)."""
+def synthetic_sets(train: dict) -> list[tuple[str | None, int]]:
+    """(knob switched off or None, run length) of every synthetic placeholder root of `train`: the
+    first-n views of render pools that its run reads."""
+    return [parse_synthetic_placeholder(source["root"]) for source in train["data"]["sources"]
+            if source["root"].startswith("<synthetic ")]
+
+
+def resolve_roots(train: dict, target: Path, synthetic_folder) -> dict:
+    """A copy of `train` with placeholder roots replaced by their folders: the target's, and
+    `synthetic_folder(knob, n)` for a synthetic set. Only a mapping: every folder must exist
+    already (`StudyRunner.prepare_data` renders them); UserError naming the missing one."""
     resolved = copy.deepcopy(train)
     for source in resolved["data"]["sources"]:
-        if source["root"] == TARGET_PLACEHOLDER:
-            source["root"] = str(target)
-        elif source["root"].startswith("<synthetic "):
-            source["root"] = str(synthetic_root(*parse_synthetic_placeholder(source["root"])))
+        placeholder = source["root"]
+        if placeholder == TARGET_PLACEHOLDER:
+            folder = Path(target)
+        elif placeholder.startswith("<synthetic "):
+            folder = Path(synthetic_folder(*parse_synthetic_placeholder(placeholder)))
+        else:
+            continue
+        if not folder.is_dir():
+            raise UserError(f"{placeholder}: its folder {folder} does not exist: the study renders its "
+                            "data before any cell runs (StudyRunner.prepare_data); rerun the study")
+        source["root"] = str(folder)
     return resolved
 
 

@@ -109,21 +109,32 @@ class SyntheticSets:
         stem, _ = self.family(knob)
         return self.cache / "synthetic" / f"{stem}-{config_digest(self.identity(knob), 8)}"
 
-    def view(self, knob: str | None, n: int) -> Path:
-        """The run folder of the first n samples of the pool (rendered and linked when missing)."""
-        folder = self.pool_folder(knob)
-        view = folder / f"first{n}"
-        if (view / ".complete").is_file():
-            return view
-        stem, data = self.family(knob)
-        family_file = family_config.write_derived_family(self.cache / "families", stem, data)
-        pool = folder / "pool"
-        render_run(family_file, pool, n, self.config.synthetic.seed, self.config.synthetic.render)
-        missing = sorted(set(range(n)) - set(native.list_samples(pool)))
+    def view_folder(self, knob: str | None, n: int) -> Path:
+        """The run folder of the first n samples of the pool (a path only: `render_views` makes it)."""
+        return self.pool_folder(knob) / f"first{n}"
+
+    def render_views(self, knob: str | None, sizes: list[int], log) -> list[Path]:
+        """Make the first-n views of the pool with `knob` off for every n of `sizes`: render the
+        pool's missing samples up to the largest n whose view is missing (one render job, so its
+        workers start once), then hard-link each missing view. Views made earlier are kept as they
+        are. Returns the view folders. RenderFailed."""
+        views = {n: self.view_folder(knob, n) for n in sorted(set(sizes))}
+        missing = [n for n, view in views.items() if not (view / ".complete").is_file()]
+        pool = self.pool_folder(knob) / "pool"
         if missing:
-            raise RenderFailed(f"{pool}: samples {missing[:5]} of the first {n} are missing")
-        link_view(pool, view, n)
-        return view
+            stem, data = self.family(knob)
+            family_file = family_config.write_derived_family(self.cache / "families", stem, data)
+            n = max(missing)
+            rendered = len(native.list_samples(pool)) if pool.is_dir() else 0
+            if rendered < n:
+                log(f"  rendering synthetic pool {pool} ({stem}): samples up to {n}, {rendered} there")
+            render_run(family_file, pool, n, self.config.synthetic.seed, self.config.synthetic.render)
+            absent = sorted(set(range(n)) - set(native.list_samples(pool)))
+            if absent:
+                raise RenderFailed(f"{pool}: samples {absent[:5]} of the first {n} are missing")
+            for size in missing:
+                link_view(pool, views[size], size)
+        return list(views.values())
 
 
 def _link_or_copy(source: str, target: str) -> None:
@@ -175,19 +186,25 @@ def proxy_render_folder(identity: dict, cache: Path) -> Path:
     return cache / f"proxy_target-{config_digest(identity, 8)}" / "render"
 
 
-def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = True) -> Path:
-    """The GS3D root every cell is evaluated on, built first when it is a missing proxy target
-    (unless `build` is False: then only its path).
+def target_folder(config: AblationConfig, cache: Path, origin: str) -> Path:
+    """The GS3D root every cell is evaluated on: `real.root`, else the proxy target's folder in the
+    cache. A path only: `prepare_target` builds or checks it.
 
-    UserError naming `real.root` and the config file when the real dataset is not there."""
+    UserError when there is neither."""
     if config.real.root is not None:
-        root = Path(config.real.root)
-    elif config.proxy_target is not None:
-        root = cache / f"proxy_target-{config_digest(proxy_identity(config), 8)}" / "gs3d"
-    else:
-        raise UserError(f"{origin}: real.root is null and there is no proxy_target section to build one")
-    if not build:
-        return root
+        return Path(config.real.root)
+    if config.proxy_target is not None:
+        return cache / f"proxy_target-{config_digest(proxy_identity(config), 8)}" / "gs3d"
+    raise UserError(f"{origin}: real.root is null and there is no proxy_target section to build one")
+
+
+def prepare_target(config: AblationConfig, cache: Path, origin: str, log) -> Path:
+    """The target's folder (`target_folder`), ready to train and test on: a missing proxy target is
+    rendered and exported (`build_proxy_target`), a real dataset is only checked.
+
+    UserError naming `real.root` and the config file when the folder holds something else (another
+    proxy target, other files) or, for real data, is not there; RenderFailed."""
+    root = target_folder(config, cache, origin)
     record = root / PROXY_RECORD
     if config.is_proxy and config.proxy_target is not None:
         identity = proxy_identity(config)
@@ -200,6 +217,7 @@ def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = 
         if root.exists() and any(root.iterdir()):
             raise UserError(f"{origin}: real.root = {str(root)!r} is not empty and is no proxy target of "
                             "this config: point real.root elsewhere")
+        log(f"  rendering the proxy target: {config.proxy_target.n} frames, exported to {root}")
         build_proxy_target(config, cache, root, identity)
         return root
     if not (root / "train").is_dir() or not (root / "test").is_dir():

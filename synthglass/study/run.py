@@ -6,7 +6,13 @@ the same test split of the target domain, and the tables and plots that compare 
 `metrics.json`: written atomically when the cell is finished; `error.txt` when it failed),
 `results.csv`, `results.md` and the plots (`plot_real_fraction.png`, `plot_synthetic_size.png`,
 `plot_knobs.png`). Renders, exports and pretraining runs live in the cache folder
-(`study.data`, `<cache>/pretrain/<job id>/`) and are shared between cells.
+(`study.data`, `<cache>/pretrain/<job id>/`) and are shared between cells. Paths in
+results.csv and metrics.json are relative to `<out>` (`study.stored_paths`).
+
+`StudyRunner.run` takes three steps in order: `prepare_data` renders what this shard's cells
+need (the proxy target, the synthetic views; nothing else renders), the cells run (each trains
+and is evaluated; a pretraining trains once for every cell that needs it), and `write_outputs`
+writes the tables and plots (`study.outputs`).
 
 A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
 (its last.pt), and retries failed cells: a training that had not finished starts over, a finished
@@ -21,7 +27,6 @@ is read once, by the evaluation.
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import time
@@ -34,15 +39,13 @@ import yaml
 from synthglass import atomic
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, differences
-from synthglass.study import cells as study_cells, data as study_data, report as study_report
+from synthglass.study import cells as study_cells, data as study_data, outputs as study_outputs
 from synthglass.study.cells import CellSpec, Planner, PretrainSpec
+from synthglass.study.rows import flat_metrics
+from synthglass.study.stored_paths import relative_path
 from synthglass.study.study_config import AblationConfig, config_to_dict
 
 CELL_FORMAT = "synthglass-ablation-cell/1"
-PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
-              "knobs": "plot_knobs.png", "curves_pretrain": "curves_pretrain.png",
-              "curves_target": "curves_target.png", "sheet": "contact_sheet.png",
-              "sheet_hardest": "contact_sheet_hardest.png"}
 
 
 def write_json_atomic(path: Path, value) -> None:
@@ -75,17 +78,21 @@ class AblationSummary:
 
 
 class StudyRunner:
-    """One study folder: plans the cells, runs the missing ones, writes the outputs."""
+    """One study folder: plans the cells, renders the data they need (`prepare_data`), runs the
+    missing cells, writes the outputs. Constructing one reads configs and computes ids only: it
+    renders, trains and writes nothing."""
 
     def __init__(self, config: AblationConfig, out: Path | str, origin: str, device: str = "auto",
-                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1), build: bool = True):
+                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1)):
         """`shard` (i, K): run only the cells of shard i of K (cells sharing a pretraining stay
-        together); `build` False: do not render a missing proxy target (for rewriting outputs)."""
+        together)."""
         self.config, self.out, self.origin = config, Path(out), origin
         self.device, self.threads, self.log, self.shard = device, threads, log, shard
         self.cache = Path(config.cache) if config.cache else self.out / "cache"
         self.failed_pretraining: dict[str, str] = {}
-        self.target = study_data.target_root(config, self.cache, origin, build)  # may render the proxy
+        self.render_failures: dict[Path, str] = {}
+        """View folder -> why its render failed (`prepare_data`): the cells that read it fail."""
+        self.target = study_data.target_folder(config, self.cache, origin)  # a path: prepare_data makes it
         self.sets = study_data.SyntheticSets(config, self.cache)
         target_identity = ({"proxy_target": config_digest(study_data.proxy_identity(config), 8)}
                            if config.proxy_target is not None else {"root": config.real.root})
@@ -97,17 +104,24 @@ class StudyRunner:
 
     # ------------------------------------------------------------------ running
 
+    def shard_cells(self) -> list[CellSpec]:
+        """The cells this shard runs, in run order (`cells.run_order`)."""
+        return [cell for cell in study_cells.run_order(self.cells, self.config)
+                if self.shard_of(cell) == self.shard[0]]
+
     def run(self) -> AblationSummary:
-        self.out.mkdir(parents=True, exist_ok=True)
-        (self.out / "study.yaml").write_text(yaml.safe_dump(config_to_dict(self.config), sort_keys=False),
-                                             encoding="utf-8")
-        summary = AblationSummary()
-        cells = [cell for cell in study_cells.run_order(self.cells, self.config)
-                 if self.shard_of(cell) == self.shard[0]]
+        """Render the data of this shard's cells (`prepare_data`), run the cells that are not
+        finished, write the outputs (`write_outputs`)."""
+        cells = self.shard_cells()
         total = len(cells)
         shard = f" (shard {self.shard[0]}/{self.shard[1]})" if self.shard[1] > 1 else ""
         self.log(f"target: {self.target} ({self.config.target_label}); "
                  f"{total} of {len(self.cells)} cells{shard}")
+        self.prepare_data(cells)
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "study.yaml").write_text(yaml.safe_dump(config_to_dict(self.config), sort_keys=False),
+                                             encoding="utf-8")
+        summary = AblationSummary()
         for number, cell in enumerate(cells, 1):
             cell_id = self.ids[cell]
             folder = self.out / "cells" / cell_id
@@ -136,21 +150,48 @@ class StudyRunner:
         key = self.planner.pretrain_id(job) if job is not None else self.ids[cell]
         return int(config_digest(key, 8), 16) % self.shard[1]
 
-    def prepare(self) -> list[Path]:
-        """Render every synthetic set the cells need (the target is built by the constructor), so
-        that shards started afterwards only train. Returns the synthetic run folders."""
-        folders = {}
-        for cell in self.cells:
+    def prepare_data(self, cells: list[CellSpec] | None = None) -> list[Path]:
+        """The one step of a study that renders: make the target (a missing proxy target is
+        rendered and exported; a real dataset is only checked) and the synthetic views that the
+        runs and pretrainings of `cells` (default: every cell of the matrix) read, rendering only
+        what is missing. Cells and pretrainings then only train (`cells.resolve_roots` maps their
+        data to these folders and never renders). A pool whose render fails is logged and kept in
+        `render_failures`, and the cells that read it fail with its message; the others still
+        run. Returns the synthetic view folders.
+
+        UserError (the target is not there or holds something else), RenderFailed (the proxy
+        target's render): nothing can run without the target."""
+        cells = self.cells if cells is None else cells
+        self.log(f"data: the target and the synthetic sets of {len(cells)} cells "
+                 "(what is missing is rendered)")
+        study_data.prepare_target(self.config, self.cache, self.origin, self.log)
+        sizes: dict[str | None, set[int]] = {}  # knob switched off -> run lengths of its views
+        for cell in cells:
             job = study_cells.pretrain_of(cell, self.config)
             runs = [self.planner.cell_config(cell)]
             if job is not None:
                 runs.append(self.planner.pretrain_config(job))
             for train in filter(None, runs):
-                resolved = study_cells.resolve_roots(train, self.target, self.sets.view)
-                for source in resolved["data"]["sources"]:
-                    if source["kind"] == "native":
-                        folders[source["root"]] = Path(source["root"])
-        return sorted(folders.values())
+                for knob, n in study_cells.synthetic_sets(train):
+                    sizes.setdefault(knob, set()).add(n)
+        views = []
+        for knob in sorted(sizes, key=lambda knob: (knob is not None, knob or "")):  # the main pool first
+            try:
+                views += self.sets.render_views(knob, sorted(sizes[knob]), self.log)
+            except Exception as error:  # as a failing cell: recorded, and the cells without it still run
+                message = f"{type(error).__name__}: {str(error).strip() or 'no message'}"
+                self.log(f"  FAILED: the synthetic pool {self.sets.pool_folder(knob)}: {message}")
+                for n in sizes[knob]:
+                    self.render_failures[self.sets.view_folder(knob, n)] = message
+        return sorted(views)
+
+    def _view_folder(self, knob: str | None, n: int) -> Path:
+        """The folder of a synthetic set for `resolve_roots`; RenderFailed when its render failed."""
+        folder = self.sets.view_folder(knob, n)
+        if folder in self.render_failures:
+            raise study_data.RenderFailed(f"the synthetic set {folder} was not rendered: "
+                                          f"{self.render_failures[folder]}")
+        return folder
 
     def _cell_record(self, cell: CellSpec) -> dict:
         job = study_cells.pretrain_of(cell, self.config)
@@ -188,7 +229,8 @@ class StudyRunner:
         info["test_images"] = report["overall"]["images"]
         write_json_atomic(folder / "metrics.json", {
             "format": CELL_FORMAT, "cell_id": self.ids[cell], "target": self.config.target_label,
-            "checkpoint": str(checkpoint), "metrics": flat_metrics(report["overall"]), "info": info,
+            "checkpoint": relative_path(checkpoint, self.out), "metrics": flat_metrics(report["overall"]),
+            "info": info,
             "eval": report})
 
     def _pretrain(self, job: PretrainSpec) -> tuple[Path, dict]:
@@ -258,7 +300,7 @@ class StudyRunner:
         done, run = folder / "done.json", folder / "train"
         if finished_training(folder):
             return run / "best.pt", _read_json(done)
-        resolved = study_cells.resolve_roots(train, self.target, self.sets.view)
+        resolved = study_cells.resolve_roots(train, self.target, self._view_folder)
         if self.threads is not None:
             resolved["train"]["threads"] = self.threads
         config = study_cells.checked_config(resolved, origin)
@@ -277,187 +319,10 @@ class StudyRunner:
 
     # ------------------------------------------------------------------ outputs
 
-    def rows(self) -> list[study_report.CellRow]:
-        rows = []
-        for cell in self.cells:
-            folder = self.out / "cells" / self.ids[cell]
-            row = study_report.CellRow(
-                cell_id=self.ids[cell], group_id=self.groups[cell], source=cell.source, seed=cell.seed,
-                real_fraction=cell.real_fraction, synthetic_size=cell.synthetic_size, knob_off=cell.knob,
-                mix_ratio=cell.mix_ratio, info={"config": str(folder / "cell.json")})
-            if (folder / "metrics.json").is_file():
-                record = _read_json(folder / "metrics.json")
-                row.status, row.metrics = "finished", record["metrics"]
-                row.info.update(record.get("info", {}), checkpoint=record.get("checkpoint"))
-                row.test_groups = {name: {**flat_metrics(scores), "images": scores["images"],
-                                          "depth_images": scores.get("depth_images", 0)}
-                                   for name, scores in record.get("eval", {}).get("groups", {}).items()}
-            elif (folder / "error.txt").is_file():
-                row.status = "failed"
-                row.error = (folder / "error.txt").read_text(encoding="utf-8").splitlines()[0]
-            rows.append(row)
-        return rows
-
-    def baseline_rows(self) -> list[study_report.CellRow]:
-        """The baselines (`study.baselines`) as finished rows of the sources table; none while the
-        target's test split does not exist yet."""
-        from synthglass.study import baselines
-        from synthglass.study.sources import BASELINE_PREFIX
-
-        if not (self.target / "test").is_dir():
-            return []
-        measured = baselines.study_baselines(self.out, self.target, self.planner.target_identity,
-                                             self.planner.finetune_base, list(self.config.matrix.seeds),
-                                             self.config.eval.batch_size, self.device)
-        rows = []
-        for record in measured:
-            source = BASELINE_PREFIX + record["name"]
-            info = {"test_images": record["test_images"], "config": str(self.out / "baselines.json")}
-            rows.append(study_report.CellRow(
-                cell_id=f"{source}-s{record['seed']}", group_id=source, source=source, seed=record["seed"],
-                status="finished", metrics=record["metrics"], info=info))
-        return rows
-
     def write_outputs(self) -> dict[str, str]:
-        """results.csv, results.md and the plots from whatever cells are finished."""
-        from synthglass.engine.evaluate import METRIC_NAMES
-
-        self.out.mkdir(parents=True, exist_ok=True)
-        baseline_rows = self.baseline_rows()
-        rows = self.rows()
-        target = self.config.target_label
-        study_report.write_csv(self.out / "results.csv", rows + baseline_rows, list(METRIC_NAMES), target)
-        study_report.write_group_csv(self.out / "results_by_group.csv", rows, list(METRIC_NAMES))
-        groups = study_report.group_rows(rows + baseline_rows)
-
-        def group_of(cells: list[CellSpec]) -> study_report.Group:
-            return groups[self.groups[cells[0]]]
-
-        title = "Domain-gap study" + (f" on the {target}" if self.config.is_proxy else " on real data")
-        study = study_report.ReportTables(title=title, target=target, is_proxy=self.config.is_proxy,
-                                          hardest_groups=self.config.report.hardest_groups)
-        study.sources = [group_of(cells) for cells in self.tables["sources"]]
-        study.sources += list(study_report.group_rows(baseline_rows).values())
-        study.scale = [group_of(cells) for cells in self.tables["scale"]]
-        baselines = {}
-        for cells in self.tables["knobs"]:
-            group = group_of(cells)
-            if group.knob_off is None:
-                baselines[group.source] = group
-            study.knobs.append((group.source, group, baselines.get(group.source)))
-        metrics = list(self.config.report.plot_metrics)
-        outputs = {"csv": str(self.out / "results.csv"), "group_csv": str(self.out / "results_by_group.csv"),
-                   "md": str(self.out / "results.md")}
-        plots = {}
-        knob_pairs = [(s, g, b) for s, g, b in study.knobs if g.knob_off is not None and b is not None]
-        drawn = (("real_fraction", study_report.plot_real_fraction, study.sources),
-                 ("synthetic_size", study_report.plot_synthetic_size, study.scale),
-                 ("knobs", study_report.plot_knobs, knob_pairs))
-        for name, draw, groups_drawn in drawn:
-            path = self.out / PLOT_FILES[name]
-            if draw(path, groups_drawn, metrics, title):
-                plots[name] = PLOT_FILES[name]
-                outputs[name] = str(path)
-            elif path.is_file():
-                path.unlink()  # a plot of an earlier matrix that this one has no data for
-        for name, curves in self.learning_curves().items():
-            path = self.out / PLOT_FILES[name]
-            what = "pretraining on renders" if name == "curves_pretrain" else "runs on the target's training split"
-            if study_report.plot_learning_curves(path, curves, metrics, f"{title}: {what} (first seed)"):
-                plots[name] = PLOT_FILES[name]
-                outputs[name] = str(path)
-            elif path.is_file():
-                path.unlink()
-        sheet = self.sheet_checkpoints()
-        if sheet:
-            from synthglass.study.sheet import prediction_sheet
-
-            prediction_sheet(self.out / PLOT_FILES["sheet"], self.target, sheet, self.config.report.sheet_frames)
-            plots["sheet"] = PLOT_FILES["sheet"]
-            outputs["sheet"] = str(self.out / PLOT_FILES["sheet"])
-            hardest = study_report.sheet_test_groups(study.sources, metrics, study.hardest_groups)
-            path = self.out / PLOT_FILES["sheet_hardest"]
-            if hardest:
-                prediction_sheet(path, self.target, sheet, self.config.report.sheet_frames,
-                                 test_groups=hardest)
-                plots["sheet_hardest"] = PLOT_FILES["sheet_hardest"]
-                outputs["sheet_hardest"] = str(path)
-            elif path.is_file():
-                path.unlink()
-        failed = [row for row in rows if row.status == "failed"]
-        pending = [row for row in rows if row.status == "pending"]
-        if failed:
-            study.notes += ["## Failed cells", "", *[f"- `{row.cell_id}`: {row.error}" for row in failed],
-                            "", "Rerun the same command to retry them (see each cell's error.txt).", ""]
-        if pending:
-            study.notes += [f"{len(pending)} cell(s) have not run yet.", ""]
-        seconds = sum(row.info.get(key) or 0.0 for row in rows for key in ("train_seconds", "eval_seconds"))
-        rendered, render_time = study_data.render_seconds(self.render_runs())
-        study.notes += [f"Cells: {len(rows) - len(failed) - len(pending)} finished, {len(failed)} failed, "
-                        f"{len(pending)} pending. Measured time: training and evaluation of the cells "
-                        f"{_duration(seconds)}, pretraining runs (each counted once) "
-                        f"{_duration(self._pretrain_seconds())}; renders: {rendered} samples, "
-                        f"{_duration(render_time)} of render worker time (the sum of their "
-                        "per-sample times: with nothing beside them, wall time is that over the "
-                        "number of workers)."]
-        md = study_report.render_markdown(study, list(self.config.report.table_metrics), metrics, plots)
-        study_report.write_markdown(self.out / "results.md", md)
-        return outputs
-
-    def sheet_checkpoints(self) -> dict[str, Path]:
-        """{"<source> <fraction> %": best.pt} of real_only and pretrain_finetune at the sheet's real
-        fraction (first seed, main pool), when both are finished; else {}."""
-        fraction = self.config.report.sheet_real_fraction or self.config.matrix.smallest_fraction
-        found = {}
-        for cell in self.cells:
-            if (cell.seed == self.config.matrix.seeds[0] and cell.real_fraction == fraction and cell.knob is None
-                    and cell.source in ("real_only", "pretrain_finetune")
-                    and cell.synthetic_size in (None, self.config.synthetic_size)):
-                record = self.out / "cells" / self.ids[cell] / "metrics.json"
-                if record.is_file():
-                    found[f"{cell.source} {100 * fraction:g} %"] = Path(_read_json(record)["checkpoint"])
-        return found if len(found) == 2 else {}
-
-    def learning_curves(self) -> dict[str, dict[str, list]]:
-        """Validation curves of the first seed's runs so far: the pretrainings ("curves_pretrain",
-        one per pool) and the source rows' runs on the target ("curves_target"), each against
-        the training images it has seen."""
-        first = self.config.matrix.seeds[0]
-        pretrain, target = {}, {}
-        for cell in self.cells:
-            if cell.seed != first:
-                continue
-            job = study_cells.pretrain_of(cell, self.config)
-            if job is not None:
-                run = self.cache / "pretrain" / self.planner.pretrain_id(job) / "train"
-                if (run / "val.csv").is_file():
-                    batch = self.planner.pretrain_base["data"]["batch_size"]
-                    pretrain[job.label()] = study_report.validation_curve(run / "val.csv", batch)
-            run = self.out / "cells" / self.ids[cell] / "train"
-            if self.planner.cell_config(cell) is not None and (run / "val.csv").is_file():
-                batch = self.planner.finetune_base["data"]["batch_size"]
-                target[cell.label()] = study_report.validation_curve(run / "val.csv", batch)
-        return {"curves_pretrain": pretrain, "curves_target": target}
-
-    def render_runs(self) -> list[Path]:
-        """The render run folders of this study: the proxy target's and each synthetic pool the
-        cells train on."""
-        runs = []
-        if self.config.is_proxy and self.config.proxy_target is not None:
-            runs.append(study_data.proxy_render_folder(study_data.proxy_identity(self.config), self.cache))
-        pools = {self.sets.pool_folder(cell.knob) / "pool" for cell in self.cells
-                 if cell.synthetic_size is not None}
-        return runs + sorted(pools)
-
-    def _pretrain_seconds(self) -> float:
-        """Training time of this study's finished pretraining jobs, each counted once."""
-        jobs = {self.planner.pretrain_id(job) for job in (study_cells.pretrain_of(cell, self.config) for cell in self.cells) if job}
-        total = 0.0
-        for job_id in jobs:
-            done = self.cache / "pretrain" / job_id / "done.json"
-            if done.is_file():
-                total += float(_read_json(done).get("seconds") or 0.0)
-        return total
+        """results.csv, results_by_group.csv, results.md and the plots from whatever cells are
+        finished (`outputs.write_outputs`); renders and trains nothing."""
+        return study_outputs.write_outputs(self)
 
 
 def finished_training(folder: Path) -> bool:
@@ -487,23 +352,3 @@ def record_error(folder: Path, error: Exception) -> str:
     (folder / "error.txt").write_text(f"{type(error).__name__}: {message}\n\n{traceback.format_exc()}",
                                       encoding="utf-8")
     return message.splitlines()[0]
-
-
-def _duration(seconds: float) -> str:
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    return f"{seconds / 60:.1f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
-
-
-def flat_metrics(overall: dict) -> dict[str, float]:
-    """The eval report's overall metrics as flat names (engine.evaluate.METRIC_NAMES); nan where
-    the report holds null or no depth section."""
-    from synthglass.engine.evaluate import DEPTH_NAMES, SEGMENTATION_NAMES
-
-    flat = {}
-    for section, names in (("segmentation", SEGMENTATION_NAMES), ("depth", DEPTH_NAMES)):
-        values = overall.get(section) or {}
-        for key, name in names.items():
-            value = values.get(key)
-            flat[name] = math.nan if value is None else float(value)
-    return flat
