@@ -183,7 +183,7 @@ class MatrixSection:
         False,
         "Outside the main pool (the scale rows' other sizes, the knob rows' pools) every seed "
         "fine-tunes from one pretraining, the first seed's: their spread is then the fine-tuning's "
-        "alone. False: every seed pretrains.")
+        "alone (results.md's `± over` column says so per row). False: every seed pretrains.")
     mix_ratio: float = setting(
         0.5,
         "Share of synthetic samples drawn into each epoch (and so, on average, each batch) of a "
