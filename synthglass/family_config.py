@@ -1,12 +1,12 @@
 """Scene-family files (`synthglass/scenes/*.yaml`): parsing, mixes, overrides, writing, docs.
 
-A family file names itself (`family`) and its builder (`builder`, a registered `Family` of
-`synthglass.scene.builders.FAMILIES`) and fills sections (`synthglass.family_schema`): the common
-sections every builder reads and the builder's layout sections (its config class's `sections`,
-e.g. `room` or `corridor`); a section the builder does not read is an error. A `builder: mix`
-family instead lists `mix: [{file, weight}]` entries, paths relative to the mix file; a resolved
-mix (`config_to_dict`) holds each member inline under `config`. Existing files stay valid because
-every field has a default.
+A family file names itself (`family`) and its builder (`builder`, a `Family` that a module of
+`synthglass.scene` declares, found by `synthglass.scene.builders.FAMILIES`) and fills sections
+(`synthglass.family_schema`): the common sections every builder reads and the builder's layout
+sections (its config class's `sections`, e.g. `room` or `corridor`); a section the builder does
+not read is an error. A `builder: mix` family instead lists `mix: [{file, weight}]` entries, paths
+relative to the mix file; a resolved mix (`config_to_dict`) holds each member inline under
+`config`. Existing files stay valid because every field has a default.
 
 This module sits above the families (it imports their registry); the schema's names are handed on
 from here, so a caller that loads families and names their types needs one import.

@@ -1,5 +1,6 @@
 """The family registry: each family is declared in its own module (layout section, config class,
-builder) and registered once; a mix names the member config whose builder ran."""
+builder, `FAMILY`) and found there by `scene.builders`; a mix names the member config whose builder
+ran."""
 
 from __future__ import annotations
 
@@ -19,13 +20,21 @@ from synthglass.family_config import (
     families,
     load_family,
 )
+from synthglass.family_schema import Family
 from synthglass.scene import FAMILIES, build_scene, build_scene_and_config, scene_rng
+from synthglass.scene.builders import discover_families
+
+
+def packaged_builders() -> set[str]:
+    """The builders the packaged family files name (a mix names none)."""
+    return {load_family(resources.find(resources.SCENES, name)).builder
+            for name in resources.names(resources.SCENES) if name != "mix"}
 
 
 def test_every_family_is_registered_under_its_name_with_its_config_class():
     assert families() is FAMILIES
-    assert list(FAMILIES) == ["room", "corridor", "shopfront", "atrium", "stair", "curtain_wall",
-                              "meeting_room", "layered", "skylight"]
+    # Every family module is found, and only those: each builder has a packaged file, and back.
+    assert set(FAMILIES) == packaged_builders()
     for name, family in FAMILIES.items():
         assert family.name == name
         assert issubclass(family.config, FamilyConfig)
@@ -43,7 +52,7 @@ def test_a_family_file_parses_into_its_builders_config_class(name):
 def test_an_unknown_builder_lists_the_registered_ones(tmp_path):
     path = tmp_path / "f.yaml"
     path.write_text("family: f\nbuilder: castle\n")
-    allowed = r"allowed \['room', 'corridor', .*'skylight', 'mix'\]"
+    allowed = r"allowed \['atrium', 'corridor', .*'room', .*'stair', 'mix'\]"
     with pytest.raises(UserError, match=r"builder = 'castle': " + allowed):
         load_family(path)
 
@@ -73,3 +82,50 @@ def test_a_mix_returns_the_member_config_whose_builder_ran():
     assert seen == set(members)
     scene, built_by = build_scene_and_config(noisy, np.random.default_rng(0))
     assert built_by is noisy and "mix_member" not in scene.info
+
+
+def write_module(folder, name: str, text: str) -> None:
+    (folder / f"{name}.py").write_text(text)
+
+
+def test_families_are_found_in_their_modules_in_the_order_of_the_module_names(tmp_path, monkeypatch):
+    package = tmp_path / "fake_families"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    declare = "from synthglass.family_schema import Family, FamilyConfig\n" \
+              "FAMILY = Family({name!r}, FamilyConfig, lambda config, rng: None)\n"
+    write_module(package, "zeta", declare.format(name="zeta"))
+    write_module(package, "alpha", declare.format(name="hall"))  # a builder's name need not be the module's
+    write_module(package, "shared", "PART = 1\n")  # a shared part: no FAMILY, skipped
+    monkeypatch.syspath_prepend(str(tmp_path))
+    found = discover_families("fake_families")
+    assert list(found) == ["hall", "zeta"]
+    assert all(isinstance(family, Family) and family.name == name for name, family in found.items())
+
+
+def test_a_builder_declared_twice_or_a_family_of_another_type_is_refused(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(tmp_path))
+    declare = "from synthglass.family_schema import Family, FamilyConfig\n" \
+              "FAMILY = Family('hall', FamilyConfig, lambda config, rng: None)\n"
+    twice = tmp_path / "twice_families"
+    twice.mkdir()
+    (twice / "__init__.py").write_text("")
+    write_module(twice, "first", declare)
+    write_module(twice, "second", declare)
+    with pytest.raises(ValueError, match=r"'hall' is declared twice: by twice_families.first and by "
+                                         r"twice_families.second"):
+        discover_families("twice_families")
+    wrong = tmp_path / "wrong_families"
+    wrong.mkdir()
+    (wrong / "__init__.py").write_text("")
+    write_module(wrong, "hall", "FAMILY = 'hall'\n")
+    with pytest.raises(TypeError, match=r"wrong_families.hall.FAMILY is a str"):
+        discover_families("wrong_families")
+
+
+def test_a_scene_records_the_builder_its_config_names():
+    for name in resources.names(resources.SCENES):
+        config = load_family(resources.find(resources.SCENES, name))
+        scene, built_by = build_scene_and_config(config, scene_rng(0, 0))
+        assert scene.info["builder"] == built_by.builder
+        assert scene.family == built_by.family

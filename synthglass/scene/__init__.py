@@ -1,5 +1,6 @@
 """Scenes as data: dataclasses (`types`) and the builders that sample them from a family config
-(one module per family, registered in `builders.FAMILIES`), each from a sample's `scene_rng`."""
+(one module per family, each declaring `FAMILY`, found by `builders.FAMILIES`), each from a
+sample's `scene_rng`."""
 
 from synthglass.scene.types import (
     AreaLight,

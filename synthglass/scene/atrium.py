@@ -164,7 +164,7 @@ def build_atrium_scene(config: AtriumFamilyConfig, rng: np.random.Generator) -> 
                 info={"hall_size_m": [float(width), float(depth), float(height)], "levels": int(levels),
                       "void_m": [float(void_w), float(void_d)], "roof_glazed": bool(openings),
                       "ground_below_floor_m": float(-ground_y)})
-    return finish_scene(config, streams, palette, glazing, site, "atrium")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("atrium", AtriumFamilyConfig, build_atrium_scene)

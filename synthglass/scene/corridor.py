@@ -184,7 +184,7 @@ def build_corridor_scene(config: CorridorFamilyConfig, rng: np.random.Generator)
     site = Site(surfaces, elements, areas, lamps, (x_min, x_max, 0.0, length), ground_y, blockers=blockers,
                 info={"corridor_size_m": [float(width), float(length), float(height)],
                       "glazed_sides": len(sides), "ground_below_floor_m": float(-ground_y)})
-    return finish_scene(config, streams, palette, glazing, site, "corridor")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("corridor", CorridorFamilyConfig, build_corridor_scene)

@@ -171,7 +171,7 @@ def build_curtain_wall_scene(config: CurtainWallFamilyConfig, rng: np.random.Gen
                 (-1.0, width + 1.0, z_lo - 1.0, depth), ground_y,
                 info={"facets": count, "facet_angle_deg": float(np.degrees(angle)), "facet_layout": layout,
                       "room_size_m": [width, depth, float(height)], "ground_below_floor_m": float(-ground_y)})
-    return finish_scene(config, streams, palette, glazing, site, "curtain_wall")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("curtain_wall", CurtainWallFamilyConfig, build_curtain_wall_scene)

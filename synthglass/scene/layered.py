@@ -195,7 +195,7 @@ def build_layered_scene(config: LayeredFamilyConfig, rng: np.random.Generator) -
     if len(partitions) >= 2 or volumes:
         site.accept = _accept
     site.info.update(layers=len(partitions), display_cases=len(volumes))
-    return finish_scene(config, streams, palette, glazing, site, "layered")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("layered", LayeredFamilyConfig, build_layered_scene)

@@ -143,7 +143,7 @@ def build_meeting_room_scene(config: MeetingRoomFamilyConfig, rng: np.random.Gen
     site.obstacles += keepouts
     site.blockers += [s.shape for s in surfaces if s.name.startswith("box") and "_wall" in s.name]
     site.info.update(glass_boxes=len(footprints))
-    return finish_scene(config, streams, palette, glazing, site, "meeting_room")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("meeting_room", MeetingRoomFamilyConfig, build_meeting_room_scene)

@@ -23,7 +23,7 @@ def build_room_scene(config: FamilyConfig, rng: np.random.Generator) -> Scene:
     elements = build_elements(layout, glazing, width, depth, height, walls)
     surfaces = room_shell(width, depth, height, walls, elements, palette)
     site = room_site(width, depth, height, elements, surfaces, config, streams.exterior)
-    return finish_scene(config, streams, palette, glazing, site, "room")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("room", FamilyConfig, build_room_scene)

@@ -326,7 +326,7 @@ def build_shopfront_scene(config: ShopfrontFamilyConfig, rng: np.random.Generato
                 blockers=[s.shape for s in surfaces if s.name.startswith("facade")],
                 info={"shop_size_m": [float(shop_width), float(shop_depth), float(shop_height)],
                       "storeys_above": int(storeys), "street_width_m": float(street)})
-    return finish_scene(config, streams, palette, glazing, site, "shopfront")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("shopfront", ShopfrontFamilyConfig, build_shopfront_scene)

@@ -8,6 +8,7 @@ random stream (`sampling.Streams`) and honouring the family's `randomize` knobs.
 
 from __future__ import annotations
 
+import sys
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable
@@ -94,9 +95,10 @@ def count_planes(panes: list[Pane], viewpoint) -> int:
     return int(len(set(plane_indices(panes, viewpoint).tolist())))
 
 
-def finish_scene(config: FamilyConfig, streams: Streams, palette: Palette, glazing: Glazing, site: Site,
-                 builder: str) -> Scene:
-    """Add scenery, distractors, the camera, lights and exposure to a site: the finished Scene."""
+def finish_scene(config: FamilyConfig, streams: Streams, palette: Palette, glazing: Glazing,
+                 site: Site) -> Scene:
+    """Add scenery, distractors, the camera, lights and exposure to a site: the finished Scene (its
+    info records `config.builder`, the builder that ran, and the scene's `family` is `config.family`)."""
     knobs = config.randomize
     elements = site.elements
     surfaces = list(site.surfaces)
@@ -132,7 +134,10 @@ def finish_scene(config: FamilyConfig, streams: Streams, palette: Palette, glazi
                                    jitter, outer)
     outdoor = placement.area is not None and placement.area.outdoor
     info = {
-        "builder": builder,
+        # Interned: the one str object of the builder's name that its module's literals (pane and
+        # element kinds) are too, so that a pickled Scene stays byte for byte what it was when each
+        # builder passed its name itself (benchmarks/scene_identity.py compares those pickles).
+        "builder": sys.intern(config.builder),
         "num_panes": len(panes),
         "num_planes": count_planes(panes, placement.camera.origin),
         "pane_kinds": dict(sorted(Counter(p.kind for p in panes).items())),

@@ -198,7 +198,7 @@ def build_skylight_scene(config: SkylightFamilyConfig, rng: np.random.Generator)
     site.lamp_areas = [LampArea(a, b, c, d, height) for a, b, c, d in split_wall(width, depth, openings)
                        if b - a > 0.35 and d - c > 0.35]
     site.info.update(skylight_kind=kind, skylight_openings=len(openings))
-    return finish_scene(config, streams, palette, glazing, site, "skylight")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("skylight", SkylightFamilyConfig, build_skylight_scene)

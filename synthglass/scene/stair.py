@@ -193,7 +193,7 @@ def build_stair_scene(config: StairFamilyConfig, rng: np.random.Generator) -> Sc
                 info={"stair_kind": kind, "runs": len(centers), "rise_m": float(rise),
                       "incline_deg": float(np.degrees(incline)), "tilt_deg": float(np.degrees(tilt)),
                       "ground_below_floor_m": float(-ground_y)})
-    return finish_scene(config, streams, palette, glazing, site, "stair")
+    return finish_scene(config, streams, palette, glazing, site)
 
 
 FAMILY = Family("stair", StairFamilyConfig, build_stair_scene)
