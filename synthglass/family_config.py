@@ -47,6 +47,7 @@ from synthglass.family_schema import (
     weighted_index,
     with_knob_off,
 )
+from synthglass.identity import config_digest, result_identity
 from synthglass.scene.builders import FAMILIES
 from synthglass.typed_config import (
     ConfigError,
@@ -291,8 +292,6 @@ def config_identity(config: FamilyConfig) -> dict:
     (`identity.result_identity`, in every member of a mix): what a render run's hash and a study's
     derived family are made of, so that runs and pools made before such a field existed keep their
     identity. `config_from_dict` reads it back equal, the left-out fields at their defaults."""
-    from synthglass.identity import result_identity
-
     data = config_to_dict(config)
     if config.builder == "mix":
         for entry, member in zip(data["mix"], config.mix):
@@ -304,8 +303,6 @@ def config_identity(config: FamilyConfig) -> dict:
 def write_derived_family(folder: Path, stem: str, data: dict) -> Path:
     """`folder/<stem>-<hash>.yaml` holding the resolved family `data` (`config_to_dict`), written
     once: the hash names its content, so every process deriving the same family reads one file."""
-    from synthglass.identity import config_digest
-
     path = folder / f"{stem}-{config_digest(data, 8)}.yaml"
     if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True)

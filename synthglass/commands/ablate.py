@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from synthglass.errors import UserError
+from synthglass.job.run import Shard
+from synthglass.study.study_config import documented_config, load_config
+
 NAME = "ablate"
 HELP = ("run the domain-gap study of a YAML config (sources, real-data budget, synthetic scale, "
         "leave-one-out knobs); finished cells are skipped on rerun")
@@ -35,9 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.errors import UserError
-    from synthglass.study.run import StudyRunner
-    from synthglass.study.study_config import documented_config, load_config
+    from synthglass.study.run import StudyRunner  # deferred: loads torch
 
     if args.threads is not None and args.threads < 1:
         raise UserError(f"--threads must be >= 1, got {args.threads}")
@@ -45,8 +47,6 @@ def run(args: argparse.Namespace) -> int:
     if args.print_config:
         print(documented_config(config), end="")
         return 0
-    from synthglass.job.run import Shard
-
     shard = Shard.parse(args.shard)
     if sum((args.prepare, args.report_only)) > 1:
         raise UserError("--prepare and --report-only exclude each other")

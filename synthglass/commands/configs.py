@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from synthglass import resources
+from synthglass.commands.families import list_or_copy
+
 NAME = "configs"
 HELP = "list the packaged training and study configs (--config NAME); --copy DIR copies them to edit"
 
@@ -15,7 +18,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass import resources
-    from synthglass.commands.families import list_or_copy
-
     return list_or_copy(resources.CONFIGS, args.copy, "--config")

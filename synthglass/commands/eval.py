@@ -7,6 +7,8 @@ import math
 import warnings
 from pathlib import Path
 
+from synthglass.errors import UserError
+
 NAME = "eval"
 HELP = ("evaluate a checkpoint on a render run or GS3D root: all metrics, overall, per family/sequence "
         "and per image")
@@ -29,8 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from synthglass.engine import evaluate
-    from synthglass.errors import UserError
+    from synthglass.engine import evaluate  # deferred: loads torch
 
     if args.batch_size < 1 or args.workers < 0:
         raise UserError("--batch-size must be >= 1 and --workers >= 0")

@@ -6,6 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from synthglass.errors import UserError
+from synthglass.formats.export_gs3d import export_run
+from synthglass.formats.webdataset import export_webdataset
+
 
 def _progress(args: argparse.Namespace, unit: str):
     """A tqdm wrapper for an iterable, or None with --no-progress."""
@@ -17,8 +21,6 @@ def _progress(args: argparse.Namespace, unit: str):
 
 
 def _export_gs3d(args: argparse.Namespace) -> int:
-    from synthglass.formats.export_gs3d import export_run
-
     progress = _progress(args, "frame")
     summary = export_run(args.run, args.out, test_fraction=args.test_fraction, skip_bad=args.skip_bad,
                          progress=progress, frames_per_sequence=args.frames_per_sequence)
@@ -37,9 +39,6 @@ def _export_gs3d(args: argparse.Namespace) -> int:
 
 
 def _export_webdataset(args: argparse.Namespace) -> int:
-    from synthglass.errors import UserError
-    from synthglass.formats.webdataset import export_webdataset
-
     if args.frames_per_sequence is not None:
         raise UserError("--frames-per-sequence applies to --to gs3d only (webdataset has no sequences)")
     if args.samples_per_shard < 1:

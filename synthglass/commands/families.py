@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from synthglass import resources
+
 NAME = "families"
 HELP = "list the packaged scene families (--scene NAME); --copy DIR copies them to edit"
 
@@ -15,15 +17,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass import resources
-
     return list_or_copy(resources.SCENES, args.copy, "--scene")
 
 
 def list_or_copy(kind: str, copy: Path | None, option: str) -> int:
     """Print the packaged files of `kind`, one line each, or copy them into `copy`."""
-    from synthglass import resources
-
     if copy is not None:
         copied = resources.copy_to(kind, copy)
         print(f"copied {len(copied)} files to {copy}; use one with {option} {copied[0]}")

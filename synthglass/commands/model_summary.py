@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    # torch and timm load only when the command runs, not when the CLI lists commands.
+    # deferred: loads torch and timm, only when the command runs, not when the CLI lists commands
     from synthglass.model.network import VARIANTS, MonoGlass3D
 
     if args.variant not in VARIANTS:

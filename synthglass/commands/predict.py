@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from synthglass.engine.instances import InstanceSettings
+from synthglass.errors import UserError
+
 NAME = "predict"
 HELP = "predict glass (mask PNG, depth EXR, planes JSON, overlay PNG, PLY point cloud) in images"
 
@@ -26,9 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from synthglass.engine.instances import InstanceSettings
-    from synthglass.engine.predict import predict
-    from synthglass.errors import UserError
+    from synthglass.engine.predict import predict  # deferred: loads torch
 
     if args.threads is not None:
         if args.threads < 1:

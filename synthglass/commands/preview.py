@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from synthglass import atomic
+from synthglass import atomic, viz
 from synthglass.errors import UserError
+from synthglass.formats import native
 
 NAME = "preview"
 HELP = "write a contact sheet (RGB, glass overlay, glass depth, centerness) of a run's first samples"
@@ -20,9 +21,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass import viz
-    from synthglass.formats import native
-
     if not args.run.is_dir():
         raise UserError(f"{args.run} is not a run folder")
     if args.count < 1:

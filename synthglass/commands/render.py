@@ -5,14 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from synthglass import family_config, resources
+from synthglass.job.run import SAMPLES_PER_WORKER, RenderJob, Shard, run_job
+from synthglass.job.worker import RenderSettings
+
 NAME = "render"
 HELP = "render N labelled samples of a scene family (resumes an interrupted run)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from synthglass.job.run import SAMPLES_PER_WORKER
-    from synthglass.job.worker import RenderSettings
-
     defaults = RenderSettings()  # the one place of the render defaults
     parser.add_argument("--n", type=int, required=True, help="number of samples in the run (indices 0..N-1)")
     parser.add_argument("--scene", default=None,
@@ -55,9 +56,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass import resources
-    from synthglass.job.run import RenderJob, RenderSettings, Shard, run_job
-
     scene_file = resources.scene_file(args.scene)
     shard = Shard.parse(args.shard)
     out = args.out if args.out is not None else Path("renders") / scene_file.stem
@@ -89,7 +87,5 @@ def overridden_family(scene_file: Path, overrides: list[str], out: Path) -> Path
     """The family of `scene_file` with `--set` overrides, written as a derived family file into
     the run folder (a hidden file named by its content, so every render process, Ray tasks on
     other hosts included, reads the same family). Raises UserError before writing anything."""
-    from synthglass import family_config
-
     data = family_config.config_to_dict(family_config.load_family(scene_file, overrides))
     return family_config.write_derived_family(out, f".family-{scene_file.stem}", data)

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from synthglass.formats.stats import write_stats
+
 NAME = "stats"
 HELP = ("dataset statistics of a run or a GS3D root: planes per image, glass depth range, pane kinds, "
         "day/night, indoor/outdoor (stats.json, per_image.csv, stats.png)")
@@ -19,8 +21,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.formats.stats import write_stats
-
     progress = None
     if not args.no_progress:
         from tqdm import tqdm

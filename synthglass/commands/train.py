@@ -29,8 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.engine import train_config
-    from synthglass.engine.train import train
+    from synthglass.engine import train_config  # deferred: loads torch
+    from synthglass.engine.train import train  # deferred: loads torch
 
     overrides = list(args.overrides)
     if args.threads is not None:

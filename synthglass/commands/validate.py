@@ -7,6 +7,9 @@ import re
 import sys
 from pathlib import Path
 
+from synthglass.errors import UserError
+from synthglass.formats import validation
+
 _NUMBER = re.compile(r"\d+(\.\d+)?(e[+-]?\d+)?")
 
 NAME = "validate"
@@ -27,9 +30,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from synthglass.errors import UserError
-    from synthglass.formats import validation
-
     kind = validation.detect_kind(args.path)
     tolerances = validation.NATIVE_TOLERANCES if kind == "native" else validation.GS3D_TOLERANCES
     tolerances = validation.Tolerances(

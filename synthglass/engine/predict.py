@@ -29,7 +29,7 @@ import torch.nn.functional as F
 from synthglass import atomic, geometry, viz
 from synthglass.family_schema import REAL_FOV_X_DEG
 from synthglass.data.schema import IMAGENET_MEAN, IMAGENET_STD
-from synthglass.engine import evaluate
+from synthglass.engine import distributed, evaluate
 from synthglass.engine.instances import METHOD, GlassInstances, InstanceSettings, extract_instances, per_pixel_depth
 from synthglass.errors import DataError, UserError
 from synthglass.formats import exr, jsonio, png
@@ -180,8 +180,6 @@ def _read_other(path: Path) -> np.ndarray:
 def predict(ckpt: Path, images: list[Path], out: Path, camera: Path | None = None, fov_x_deg: float | None = None,
             device: str = "auto", settings: InstanceSettings = InstanceSettings()) -> list[dict]:
     """Predict every image into `out` (created); returns one summary per image."""
-    from synthglass.engine import distributed
-
     if not images:
         raise UserError("no images given")
     stems = output_stems([Path(p) for p in images])

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from synthglass.errors import DataError, UserError
+from synthglass.formats import gs3d, native, png
 
 UNKNOWN = "unknown"
 # Per-image depth histograms: bins of this width from 0 m, the same for every dataset (comparable).
@@ -67,8 +68,6 @@ def _depth_range(glass_depth: np.ndarray) -> tuple[float | None, float | None]:
 
 def native_image_stats(folder: Path) -> ImageStats:
     """Statistics of one native sample folder (planes and kinds from planes.json `pixels`)."""
-    from synthglass.formats import native
-
     sample = native.read_sample(folder)
     visible = [plane for plane in sample.planes if int(plane.get("pixels", 0)) > 0]
     depth_min, depth_max = _depth_range(sample.glass_depth)
@@ -88,8 +87,6 @@ def native_image_stats(folder: Path) -> ImageStats:
 
 def gs3d_image_stats(name: str, folder: Path) -> ImageStats:
     """Statistics of one GS3D frame folder: planes from the mask, depth from depth.txt."""
-    from synthglass.formats import gs3d, png
-
     files = gs3d.frame_files(folder)
     plane_ids = gs3d.plane_ids_from_mask(png.read_gray8(files["mask"]))
     glass_depth = gs3d.read_text_array(files["depth"]).astype(np.float32)  # as read_frame stores it
@@ -113,8 +110,6 @@ def gs3d_image_stats(name: str, folder: Path) -> ImageStats:
 
 def detect_format(root: Path) -> str:
     """"synthglass/1" for a native run, "GS3D" for a real-layout root; UserError otherwise."""
-    from synthglass.formats import native
-
     if not root.is_dir():
         raise UserError(f"{root}: no such folder (give a run folder or a GS3D root)")
     if (root / "config.yaml").is_file() or native.list_samples(root):
@@ -131,8 +126,6 @@ def collect_stats(root: Path | str, progress=None) -> tuple[str, list[ImageStats
     progress: optional wrapper of an iterable (e.g. tqdm). UserError (DataError for a bad file,
     naming it) when there is nothing to count.
     """
-    from synthglass.formats import gs3d, native
-
     root = Path(root)
     data_format = detect_format(root)
     wrap = progress or (lambda items: items)

@@ -26,11 +26,17 @@ from pathlib import Path
 
 import yaml
 
-from synthglass import atomic
+from synthglass import atomic, family_config
 from synthglass.errors import UserError
-from synthglass.formats.native import FORMAT
-from synthglass.job.pool import WorkersLost
-from synthglass.job.worker import TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker, write_plan
+from synthglass.formats.native import FORMAT, temporary_folders
+from synthglass.identity import config_digest, differences
+from synthglass.job.pool import StallRule, WorkerPool, WorkersLost
+from synthglass.job.worker import (
+    TEMPLATE_WARMUP_SCENES, RenderSettings, RenderWorker, warmup_plan, write_plan,
+)
+from synthglass.labels.compute import LABEL_RULE
+from synthglass.render.scene_spec import IMAGE_METHOD, INTEGRATOR
+from synthglass.render.variant import select_variant
 
 
 @dataclass(frozen=True)
@@ -89,10 +95,6 @@ def run_config(job: RenderJob, family) -> dict:
     """The resolved configuration saved as config.yaml; its hash identifies the run. The scene is
     `family_config.config_identity`: fields added later are written only where they leave their
     defaults, so that runs made before they existed can still be resumed."""
-    from synthglass import family_config
-    from synthglass.labels.compute import LABEL_RULE
-    from synthglass.render.scene_spec import IMAGE_METHOD, INTEGRATOR
-
     return {
         "format": FORMAT,
         "labels": LABEL_RULE,
@@ -112,14 +114,10 @@ def run_config(job: RenderJob, family) -> dict:
 
 
 def config_hash(config: dict) -> str:
-    from synthglass.identity import config_digest
-
     return config_digest(config, compact=False)  # the spelling every run's meta.json records
 
 
 def _differences(old, new) -> list[str]:
-    from synthglass.identity import differences
-
     return [f"{key}: {was!r} in the run, {now!r} now" for key, was, now in differences(old, new)]
 
 
@@ -192,8 +190,6 @@ class _RunLock:
 
 def _remove_stale_temporaries(out: Path) -> None:
     """Delete half-written samples of dead jobs on this host (ours are named by host and pid)."""
-    from synthglass.formats.native import temporary_folders
-
     host = socket.gethostname()
     for path, writer_host, pid in temporary_folders(out):
         if writer_host != host or pid is None:
@@ -215,8 +211,6 @@ def _append_jsonl(path: Path, record: dict) -> None:
 
 def validate_job(job: RenderJob):
     """Check everything about a job before anything is written; returns the loaded family."""
-    from synthglass import family_config
-
     if job.n < 1:
         raise UserError(f"--n must be at least 1, got {job.n}")
     if job.workers < 1:
@@ -236,8 +230,6 @@ def run_job(job: RenderJob) -> int:
     family = validate_job(job)
     config = run_config(job, family)
     sha = config_hash(config)
-
-    from synthglass.render.variant import select_variant
 
     # Select in the parent too: a bad --variant is refused before the run folder is touched.
     if job.backend not in ("local", "ray"):
@@ -336,8 +328,6 @@ class _executor:
         if self.job.workers == 1 and self.count <= self.job.samples_per_worker:
             self.in_process = RenderWorker(*worker_args)
             return lambda tasks: (self.in_process.render_safely(*task) for task in tasks)
-        from synthglass.job.pool import StallRule, WorkerPool
-
         # Sized once here, not in every worker (each would build the same warm-up scenes).
         self.private = tempfile.mkdtemp(prefix="synthglass-job-")
         worker_args = (*worker_args, write_plan(self._plan(), Path(self.private)))
@@ -382,8 +372,6 @@ class _executor:
     def _plan(self):
         """The render template's plan for every worker of this job (worker.warmup_plan), made in
         this process, which has selected the job's variant."""
-        from synthglass.job.worker import warmup_plan
-
         return warmup_plan(self.family, self.job.settings, self.warmup)
 
     def __exit__(self, *exc_info):

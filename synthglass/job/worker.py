@@ -23,9 +23,17 @@ from typing import Callable
 
 import numpy as np
 
-from synthglass import seeds
+from synthglass import family_config, seeds
 from synthglass.errors import UserError
+from synthglass.formats import native
+from synthglass.labels.compute import compute_labels
 from synthglass.render import MIN_MAX_DEPTH
+from synthglass.render.denoise import denoise_hdr, require_denoiser
+from synthglass.render.scene_spec import INTEGRATOR
+from synthglass.render.sensor import apply_sensor, sensor_active
+from synthglass.render.tonemap import tonemap_srgb8
+from synthglass.render.variant import select_variant
+from synthglass.scene import build_scene, build_scene_and_config
 from synthglass.typed_config import out_of_bounds, setting
 
 # Before its first sample a worker sizes its Mitsuba template (render/template.py) for this many
@@ -65,8 +73,6 @@ class RenderSettings:
         if errors:
             raise UserError(errors[0])
         if self.denoise:
-            from synthglass.render.denoise import require_denoiser
-
             require_denoiser()
 
     @property
@@ -79,8 +85,7 @@ def warmup_plan(family, settings: RenderSettings, warmup_scenes: int):
     """(settings.film, the render template's plan for `warmup_scenes` scenes of `family`): what
     every worker of a job sizes its template for (None as the plan in scalar variants). Needs a
     selected Mitsuba variant."""
-    from synthglass.render.mitsuba import template_plan
-    from synthglass.scene import build_scene
+    from synthglass.render.mitsuba import template_plan  # deferred: loads mitsuba and drjit
 
     # Builders always return a scene (they fall back rather than fail): an error here is a bug
     # and fails the sample like any other.
@@ -118,14 +123,12 @@ class RenderWorker:
 
     def __init__(self, scene_file: str, variant: str | None, threads: int | None,
                  warmup_scenes: int = TEMPLATE_WARMUP_SCENES, plan: tuple | str | None = None):
-        from synthglass import family_config
-        from synthglass.render.variant import select_variant
-
         self.family = family_config.load_family(Path(scene_file))
         self.warmup_scenes = int(warmup_scenes)
         self.plan = read_plan(plan) if isinstance(plan, str) else plan
         self.variant = select_variant(variant, threads=threads)
-        from synthglass.render.template import SceneTemplate  # (imports mitsuba: after the variant)
+        # deferred: loads mitsuba and drjit, which must come after the variant is selected
+        from synthglass.render.template import SceneTemplate
 
         self.template = SceneTemplate()
         self.sized_for: tuple | None = None  # the film the template was sized for
@@ -137,8 +140,6 @@ class RenderWorker:
     def render_sample(self, out: str, index: int, seed: int, settings: RenderSettings, config_sha256: str) -> dict:
         """Render, label and write sample `index` of the run with seed `seed` into `out`; returns
         its manifest record."""
-        from synthglass.labels.compute import compute_labels
-
         clock = _Stopwatch()
         if self.sized_for != settings.film:
             with clock("template_s"):
@@ -182,24 +183,19 @@ class RenderWorker:
     def _build(self, seed: int, index: int):
         """(the Scene of sample `index`, the sensor section of the family config that built it: its
         mix member's in a mix family)."""
-        from synthglass.scene import build_scene_and_config
-
         scene, built_by = build_scene_and_config(self.family, seeds.scene_rng(seed, index))
         return scene, built_by.sensor
 
     def _render(self, scene, seed: int, index: int, settings: RenderSettings, clock: "_Stopwatch"):
         """(rgb (H, W, 3) uint8 sRGB, linear (H, W, 3) float32 HDR): the path tracer's image, or
         with `settings.denoise` the denoised one (the camera sees the final radiance)."""
-        from synthglass.render.mitsuba import render_scene
+        from synthglass.render.mitsuba import render_scene  # deferred: loads mitsuba and drjit
 
         rendered = render_scene(scene, *settings.film, seed=seeds.render_seed(seed, index),
                                 guides=settings.denoise, template=self.template)
         clock.timings.update(rendered.get("timings", {}))
         if not settings.denoise:
             return rendered["rgb"], rendered["rgb_linear"]
-        from synthglass.render.denoise import denoise_hdr
-        from synthglass.render.tonemap import tonemap_srgb8
-
         with clock("denoise_s"):
             linear = denoise_hdr(rendered["rgb_linear"], rendered["albedo"], rendered["normal"])
             rgb = tonemap_srgb8(linear, 0.0)
@@ -209,8 +205,6 @@ class RenderWorker:
 def _apply_sensor(rgb, linear, sensor, seed: int, index: int, focal_px: float, clock: "_Stopwatch"):
     """(rgb as the camera records it, the record of the effects drawn): effects act on the RGB
     only, from the sample's sensor stream; labels are done by now."""
-    from synthglass.render.sensor import apply_sensor, sensor_active
-
     if not sensor_active(sensor):
         return rgb, {}
     with clock("sensor_s"):
@@ -222,9 +216,6 @@ def _apply_sensor(rgb, linear, sensor, seed: int, index: int, focal_px: float, c
 def _write(out: Path, index: int, seed: int, config_sha256: str, settings: RenderSettings, scene, labels,
            rgb: np.ndarray, sensor_record: dict) -> None:
     """The sample folder `<out>/<index:06d>`, appearing only when complete."""
-    from synthglass.formats import native
-    from synthglass.render.scene_spec import INTEGRATOR
-
     render_seed = seeds.render_seed(seed, index)
     camera = native.camera_record(labels.K, labels.world_to_camera, settings.width, settings.height,
                                   scene.camera.fov_x_deg)
@@ -254,7 +245,7 @@ def _write(out: Path, index: int, seed: int, config_sha256: str, settings: Rende
             meta=meta,
         )
         if settings.save_scene:
-            from synthglass.render.scene_xml import write_scene_xml
+            from synthglass.render.scene_xml import write_scene_xml  # deferred: loads mitsuba and drjit
 
             write_scene_xml(scene, folder, *settings.film, render_seed)
 

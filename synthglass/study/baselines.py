@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from synthglass import atomic
+from synthglass.engine import distributed
 from synthglass.identity import config_digest
 from synthglass.study.sources import BASELINE_TITLES
 
@@ -49,7 +50,7 @@ class ConstantPredictor(nn.Module):
 def _split(root: Path, split: str, width: int, height: int, val_fraction: float, test_fraction: float = 0.0):
     """One split of a GS3D root or a render run (a run split as training splits it with
     `data.native_test_fraction` = test_fraction)."""
-    from synthglass.engine import data as engine_data
+    from synthglass.engine import data as engine_data  # deferred: loads timm and torchvision
 
     kind = engine_data.detect_kind(root)
     return engine_data.evaluation_dataset(kind, root, split, width, height, test_fraction, val_fraction)[0]
@@ -75,8 +76,7 @@ def evaluate_predictor(model: nn.Module, target: Path, width: int, height: int, 
                        test_fraction: float = 0.0) -> dict:
     """{"metrics": means over the images of `split`, "test_images": their number} of a model or a
     ConstantPredictor, by the evaluation code of the cells."""
-    from synthglass.engine import data as engine_data
-    from synthglass.engine import evaluate
+    from synthglass.engine import data as engine_data, evaluate  # deferred: loads timm and torchvision
 
     dataset = _split(target, split, width, height, val_fraction, test_fraction)
     batches = engine_data.ShardBatches(len(dataset), batch_size, 0, 1)
@@ -90,9 +90,8 @@ def study_baselines(folder: Path, target: Path, target_identity: dict, train_bas
     """[{"name", "seed", "metrics", "test_images", ...}] of every baseline, read from
     `folder/baselines.json` when it was made for the same target, model, size and seeds, else
     measured (seconds: a forward pass per seed over the test split) and written there."""
-    from synthglass.engine import distributed
-    from synthglass.engine.train_config import config_from_dict
-    from synthglass.model import network
+    from synthglass.engine.train_config import config_from_dict  # deferred: loads timm and torchvision
+    from synthglass.model import network  # deferred: loads timm and torchvision
 
     config = config_from_dict(train_base, "the study's training base")
     width, height, val_fraction = config.data.width, config.data.height, config.data.val_fraction

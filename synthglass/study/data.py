@@ -21,11 +21,13 @@ import os
 import shutil
 from pathlib import Path
 
-from synthglass import atomic, family_config
+from synthglass import atomic, family_config, resources
 from synthglass.errors import UserError
 from synthglass.formats import gs3d, native
+from synthglass.formats.export_gs3d import export_run
 from synthglass.formats.splits import index_split
 from synthglass.identity import config_digest
+from synthglass.job.run import RenderJob, run_job
 from synthglass.study.study_config import PROXY_LABEL, AblationConfig, RenderSection
 
 PROXY_RECORD = "synthglass_proxy.json"
@@ -41,8 +43,6 @@ def family_data(name_or_path: str, changes: dict | None = None, knob: str | None
     """The resolved family (`family_config.config_identity`) of a family file or name, a mix restricted to
     `members` (`family_config.mix_members`), with `changes` applied as overrides
     (`family_config.family_with_changes`) and `knob` switched off."""
-    from synthglass import resources
-
     path = resources.scene_file(name_or_path)
     family = family_config.load_family(path)
     if members is not None:
@@ -57,8 +57,6 @@ def family_data(name_or_path: str, changes: dict | None = None, knob: str | None
 
 def render_run(family_file: Path, out: Path, n: int, seed: int, render: RenderSection) -> None:
     """Render samples 0..n-1 of a family into `out` (missing ones only). RenderFailed."""
-    from synthglass.job.run import RenderJob, run_job
-
     if out.is_dir() and set(range(n)) <= set(native.list_samples(out)):
         return
     job = RenderJob(scene_file=family_file, out=out, n=n, seed=seed, settings=render.settings(),
@@ -214,8 +212,6 @@ def target_root(config: AblationConfig, cache: Path, origin: str, build: bool = 
 def build_proxy_target(config: AblationConfig, cache: Path, root: Path, identity: dict) -> None:
     """Render the proxy family, export it to GS3D with consecutive frames grouped into sequences
     (as the real dataset's recordings are), write the record."""
-    from synthglass.formats.export_gs3d import export_run
-
     proxy = config.proxy_target
     family_file = family_config.write_derived_family(cache / "families", "proxy_target", identity["family"])
     render = proxy_render_folder(identity, cache)

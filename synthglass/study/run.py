@@ -32,10 +32,16 @@ from pathlib import Path
 import yaml
 
 from synthglass import atomic
+from synthglass.engine import evaluate
+from synthglass.engine.evaluate import DEPTH_NAMES, METRIC_NAMES, SEGMENTATION_NAMES
+from synthglass.engine.train import train as train_run
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, differences
 from synthglass.study import cells as study_cells, data as study_data, report as study_report
+from synthglass.study.baselines import study_baselines
 from synthglass.study.cells import CellSpec, Planner, PretrainSpec
+from synthglass.study.sheet import prediction_sheet
+from synthglass.study.sources import BASELINE_PREFIX
 from synthglass.study.study_config import AblationConfig, config_to_dict
 
 CELL_FORMAT = "synthglass-ablation-cell/1"
@@ -180,8 +186,6 @@ class StudyRunner:
             info["train_seconds"] = train_summary.get("seconds")
             info["train_steps"] = train_summary.get("steps")
         start = time.perf_counter()
-        from synthglass.engine import evaluate
-
         report = evaluate.evaluate_checkpoint(checkpoint, self.target, "test", self.config.eval.batch_size,
                                               self.config.eval.workers, self.device)
         info["eval_seconds"] = time.perf_counter() - start
@@ -253,8 +257,6 @@ class StudyRunner:
     def _train(self, train: dict, folder: Path, init: Path | None, origin: str) -> tuple[Path, dict]:
         """Train `train` (placeholder roots) into folder/train unless done.json says it finished;
         resume an interrupted run. Returns (best.pt, the trainer's summary)."""
-        from synthglass.engine.train import train as train_run
-
         done, run = folder / "done.json", folder / "train"
         if finished_training(folder):
             return run / "best.pt", _read_json(done)
@@ -301,14 +303,11 @@ class StudyRunner:
     def baseline_rows(self) -> list[study_report.CellRow]:
         """The baselines (`study.baselines`) as finished rows of the sources table; none while the
         target's test split does not exist yet."""
-        from synthglass.study import baselines
-        from synthglass.study.sources import BASELINE_PREFIX
-
         if not (self.target / "test").is_dir():
             return []
-        measured = baselines.study_baselines(self.out, self.target, self.planner.target_identity,
-                                             self.planner.finetune_base, list(self.config.matrix.seeds),
-                                             self.config.eval.batch_size, self.device)
+        measured = study_baselines(self.out, self.target, self.planner.target_identity,
+                                   self.planner.finetune_base, list(self.config.matrix.seeds),
+                                   self.config.eval.batch_size, self.device)
         rows = []
         for record in measured:
             source = BASELINE_PREFIX + record["name"]
@@ -320,8 +319,6 @@ class StudyRunner:
 
     def write_outputs(self) -> dict[str, str]:
         """results.csv, results.md and the plots from whatever cells are finished."""
-        from synthglass.engine.evaluate import METRIC_NAMES
-
         self.out.mkdir(parents=True, exist_ok=True)
         baseline_rows = self.baseline_rows()
         rows = self.rows()
@@ -370,8 +367,6 @@ class StudyRunner:
                 path.unlink()
         sheet = self.sheet_checkpoints()
         if sheet:
-            from synthglass.study.sheet import prediction_sheet
-
             prediction_sheet(self.out / PLOT_FILES["sheet"], self.target, sheet, self.config.report.sheet_frames)
             plots["sheet"] = PLOT_FILES["sheet"]
             outputs["sheet"] = str(self.out / PLOT_FILES["sheet"])
@@ -498,8 +493,6 @@ def _duration(seconds: float) -> str:
 def flat_metrics(overall: dict) -> dict[str, float]:
     """The eval report's overall metrics as flat names (engine.evaluate.METRIC_NAMES); nan where
     the report holds null or no depth section."""
-    from synthglass.engine.evaluate import DEPTH_NAMES, SEGMENTATION_NAMES
-
     flat = {}
     for section, names in (("segmentation", SEGMENTATION_NAMES), ("depth", DEPTH_NAMES)):
         values = overall.get(section) or {}

@@ -24,8 +24,7 @@ def prediction_sheet(path: Path, target: Path, checkpoints: dict[str, Path], fra
                      tile_width: int = 160, test_groups: list[str] | None = None) -> Path:
     """Write the sheet of `checkpoints` (label -> best.pt) on the first `frames` test frames, or,
     with `test_groups`, on the first `frames` frames of those groups (sequences), group by group."""
-    from synthglass.engine import data as engine_data
-    from synthglass.engine import evaluate
+    from synthglass.engine import data as engine_data, evaluate  # deferred: loads timm and torchvision
 
     models = {}
     size = None

@@ -18,9 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from synthglass import identity, resources, typed_config
+from synthglass import family_config, identity, resources, typed_config
 from synthglass.errors import UserError
 from synthglass.job.worker import RenderSettings
+from synthglass.labels.compute import LABEL_RULE
+from synthglass.render.scene_spec import IMAGE_METHOD
 from synthglass.study.sources import SOURCES, SYNTHETIC_SOURCES
 from synthglass.typed_config import bounds_of, section, setting
 
@@ -70,9 +72,6 @@ class RenderSection:
     def identity(self) -> dict:
         """What decides the pixels and labels, not how the job was run: the settings, the image
         method and the label rule (so a pool made by an older method or rule is never reused)."""
-        from synthglass.labels.compute import LABEL_RULE
-        from synthglass.render.scene_spec import IMAGE_METHOD
-
         settings = identity.result_identity(RenderSection, typed_config.to_plain(self))
         return {**settings, "method": IMAGE_METHOD, "labels": LABEL_RULE}
 
@@ -302,7 +301,7 @@ class AblationConfig:
 
 def _check(config: AblationConfig, origin: str) -> None:
     """Checks across sections; UserError naming the file and the key."""
-    from synthglass.engine import evaluate
+    from synthglass.engine import evaluate  # deferred: loads torch and timm
 
     needs_synthetic = (any(SOURCES[s].uses_synthetic for s in config.matrix.sources) or config.matrix.knobs
                        or config.matrix.synthetic_sizes)
@@ -326,8 +325,6 @@ def _check(config: AblationConfig, origin: str) -> None:
 
 def available_knobs() -> list[str]:
     """Names of the scene-family knobs (`synthglass.family_config.KNOBS`)."""
-    from synthglass import family_config
-
     return list(family_config.KNOBS)
 
 
