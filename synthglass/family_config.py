@@ -1,12 +1,12 @@
 """Scene-family files (`synthglass/scenes/*.yaml`): parsing, mixes, overrides, writing, docs.
 
-A family file names itself (`family`) and its builder (`builder`, a registered `Family` of
-`synthglass.scene.builders.FAMILIES`) and fills sections (`synthglass.family_schema`): the common
-sections every builder reads and the builder's layout sections (its config class's `sections`,
-e.g. `room` or `corridor`); a section the builder does not read is an error. A `builder: mix`
-family instead lists `mix: [{file, weight}]` entries, paths relative to the mix file; a resolved
-mix (`config_to_dict`) holds each member inline under `config`. Existing files stay valid because
-every field has a default.
+A family file names itself (`family`) and its builder (`builder`, a `Family` that a module of
+`synthglass.scene` declares, found by `synthglass.scene.builders.FAMILIES`) and fills sections
+(`synthglass.family_schema`): the common sections every builder reads and the builder's layout
+sections (its config class's `sections`, e.g. `room` or `corridor`); a section the builder does
+not read is an error. A `builder: mix` family instead lists `mix: [{file, weight}]` entries, paths
+relative to the mix file; a resolved mix (`config_to_dict`) holds each member inline under
+`config`. Existing files stay valid because every field has a default.
 
 This module sits above the families (it imports their registry); the schema's names are handed on
 from here, so a caller that loads families and names their types needs one import.
@@ -47,6 +47,7 @@ from synthglass.family_schema import (
     weighted_index,
     with_knob_off,
 )
+from synthglass.identity import config_digest, result_identity
 from synthglass.scene.builders import FAMILIES
 from synthglass.typed_config import (
     ConfigError,
@@ -291,8 +292,6 @@ def config_identity(config: FamilyConfig) -> dict:
     (`identity.result_identity`, in every member of a mix): what a render run's hash and a study's
     derived family are made of, so that runs and pools made before such a field existed keep their
     identity. `config_from_dict` reads it back equal, the left-out fields at their defaults."""
-    from synthglass.identity import result_identity
-
     data = config_to_dict(config)
     if config.builder == "mix":
         for entry, member in zip(data["mix"], config.mix):
@@ -304,8 +303,6 @@ def config_identity(config: FamilyConfig) -> dict:
 def write_derived_family(folder: Path, stem: str, data: dict) -> Path:
     """`folder/<stem>-<hash>.yaml` holding the resolved family `data` (`config_to_dict`), written
     once: the hash names its content, so every process deriving the same family reads one file."""
-    from synthglass.identity import config_digest
-
     path = folder / f"{stem}-{config_digest(data, 8)}.yaml"
     if not path.is_file():
         folder.mkdir(parents=True, exist_ok=True)

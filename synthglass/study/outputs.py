@@ -19,6 +19,7 @@ from synthglass.study.plots import (plot_knobs, plot_learning_curves, plot_real_
 from synthglass.study.results_csv import write_csv, write_group_csv
 from synthglass.study.results_md import ReportTables, render_markdown, write_markdown
 from synthglass.study.rows import CellRow, read_cell_outcome
+from synthglass.study.sources import BASELINE_PREFIX
 from synthglass.study.stored_paths import relative_path, study_path
 
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
@@ -34,7 +35,7 @@ def _read_json(path: Path):
 def write_outputs(study) -> dict[str, str]:
     """results.csv, results_by_group.csv, results.md and the plots from whatever cells of `study`
     (a `run.StudyRunner`) are finished. Returns {output name: path written}."""
-    from synthglass.engine.evaluate import METRIC_NAMES  # defers torch
+    from synthglass.engine.evaluate import METRIC_NAMES  # deferred: loads torch
 
     study.out.mkdir(parents=True, exist_ok=True)
     baselines = baseline_rows(study)
@@ -75,8 +76,7 @@ def cell_rows(study) -> list[CellRow]:
 def baseline_rows(study) -> list[CellRow]:
     """The baselines (`study.baselines`) as finished rows of the sources table; none while the
     target's test split does not exist yet."""
-    from synthglass.study import baselines  # defers torch
-    from synthglass.study.sources import BASELINE_PREFIX
+    from synthglass.study import baselines  # deferred: loads torch
 
     if not (study.target / "test").is_dir():
         return []
@@ -153,7 +153,7 @@ def draw_sheets(study, tables: ReportTables) -> dict[str, str]:
     checkpoints = sheet_checkpoints(study)
     if not checkpoints:
         return {}
-    from synthglass.study.sheet import prediction_sheet  # defers torch
+    from synthglass.study.sheet import prediction_sheet  # deferred: loads torch
 
     frames = study.config.report.sheet_frames
     prediction_sheet(study.out / PLOT_FILES["sheet"], study.target, checkpoints, frames)

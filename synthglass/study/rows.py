@@ -47,7 +47,7 @@ class CellRow:
 def flat_metrics(overall: dict) -> dict[str, float]:
     """The eval report's overall metrics as flat names (engine.evaluate.METRIC_NAMES); nan where
     the report holds null or no depth section."""
-    from synthglass.engine.evaluate import DEPTH_NAMES, SEGMENTATION_NAMES  # defers torch
+    from synthglass.engine.evaluate import DEPTH_NAMES, SEGMENTATION_NAMES  # deferred: loads torch
 
     flat = {}
     for section, names in (("segmentation", SEGMENTATION_NAMES), ("depth", DEPTH_NAMES)):

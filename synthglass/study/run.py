@@ -37,6 +37,8 @@ from pathlib import Path
 import yaml
 
 from synthglass import atomic
+from synthglass.engine import evaluate
+from synthglass.engine.train import train as train_run
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, differences
 from synthglass.study import cells as study_cells, data as study_data, outputs as study_outputs
@@ -221,8 +223,6 @@ class StudyRunner:
             info["train_seconds"] = train_summary.get("seconds")
             info["train_steps"] = train_summary.get("steps")
         start = time.perf_counter()
-        from synthglass.engine import evaluate
-
         report = evaluate.evaluate_checkpoint(checkpoint, self.target, "test", self.config.eval.batch_size,
                                               self.config.eval.workers, self.device)
         info["eval_seconds"] = time.perf_counter() - start
@@ -295,8 +295,6 @@ class StudyRunner:
     def _train(self, train: dict, folder: Path, init: Path | None, origin: str) -> tuple[Path, dict]:
         """Train `train` (placeholder roots) into folder/train unless done.json says it finished;
         resume an interrupted run. Returns (best.pt, the trainer's summary)."""
-        from synthglass.engine.train import train as train_run
-
         done, run = folder / "done.json", folder / "train"
         if finished_training(folder):
             return run / "best.pt", _read_json(done)
