@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from synthglass import geometry
 
@@ -143,6 +142,8 @@ def extract_instances(probability: np.ndarray, plane_map: np.ndarray, K: np.ndar
     rays = geometry.pixel_rays(K, width, height)
     pixel_depth = per_pixel_depth(plane_map, rays)
     normals_map = geometry.normal_from_angles(plane_map[0], plane_map[1])
+    from scipy import ndimage  # deferred: about a second to import, and the CLI's parser loads this module
+
     components, count = ndimage.label(glass, structure=np.ones((3, 3), dtype=int))
     instances = np.zeros((height, width), dtype=np.int32)
     depth = np.where(glass & np.isfinite(pixel_depth), pixel_depth, 0.0)

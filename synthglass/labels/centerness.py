@@ -14,7 +14,6 @@ brute-force definition to the last bit.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 
 def contour(instance_mask) -> np.ndarray:
@@ -67,6 +66,8 @@ def _centerness_of_mask(mask: np.ndarray) -> np.ndarray:
     inner = mask & ~edge
     if not inner.any():
         return result
+    from scipy import ndimage  # deferred: about a second to import, and the CLI's parser loads labels
+
     # Distance to the nearest zero of ~edge, i.e. to the nearest contour pixel.
     d_min = ndimage.distance_transform_edt(~edge)[inner]
     edge_rows, edge_columns = np.nonzero(edge)
@@ -105,6 +106,8 @@ def centerness_map(instances) -> np.ndarray:
         return result.astype(np.float32)
     if instances.min() < 0:
         raise ValueError("instance ids must be >= 0")
+    from scipy import ndimage  # deferred: about a second to import, and the CLI's parser loads labels
+
     for offset, box in enumerate(ndimage.find_objects(instances.astype(np.int64))):
         if box is None:
             continue
