@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine import evaluate
 
 
@@ -28,11 +28,11 @@ def frame_ratios(checkpoint: Path, data: Path, split: str) -> list[tuple[float, 
     """(median labelled glass depth, median predicted/labelled ratio) of each frame with glass depth."""
     model, payload = evaluate.load_model(checkpoint, torch.device("cpu"))
     width, height = evaluate.training_size(payload, checkpoint)
-    kind = engine_data.detect_kind(data)
-    dataset, _ = engine_data.evaluation_dataset(kind, data, split, width, height, 0.1, 0.1)
+    kind = loaders.detect_kind(data)
+    dataset, _ = loaders.evaluation_dataset(kind, data, split, width, height, 0.1, 0.1)
     frames = []
     for index in range(len(dataset)):
-        item = engine_data.collate([dataset[index]])
+        item = loaders.collate([dataset[index]])
         with torch.no_grad():
             output = evaluate.float_outputs(model(item["image"]))
         predicted = evaluate.plane_depth(output["plane"], item["K"])[0].numpy()

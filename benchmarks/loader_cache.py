@@ -28,7 +28,7 @@ from pathlib import Path
 
 import torch
 
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine.train_config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,15 +46,15 @@ def epoch_times(run: Path, width: int, height: int, batch: int, epochs: int, cac
     config = load_config(CONFIG, [f"data.sources.0.root={run}", f"data.width={width}", f"data.height={height}",
                                   f"data.batch_size={batch}", "data.val_fraction=0.0", "data.native_test_fraction=0.0",
                                   "data.samples_per_epoch=null"])
-    splits = engine_data.build_splits(config.data, str(CONFIG))
-    mixture = engine_data.training_mixture(config.data, splits, 0, str(CONFIG), cache)
+    splits = loaders.build_splits(config.data, str(CONFIG))
+    mixture = loaders.training_mixture(config.data, splits, 0, str(CONFIG), cache)
     medians = []
     for epoch in range(epochs):
         mixture.set_epoch(epoch)
         times = []
         for first in range(0, len(mixture) - batch + 1, batch):
             start = time.perf_counter()
-            engine_data.collate([mixture[i] for i in range(first, first + batch)])
+            loaders.collate([mixture[i] for i in range(first, first + batch)])
             times.append(time.perf_counter() - start)
         medians.append(statistics.median(times))
     return medians

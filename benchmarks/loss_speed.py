@@ -8,15 +8,15 @@ small_cpu batch of a native run, 1 thread, medians of 6 alternating repeats.
 import time, torch, sys, statistics
 sys.path.insert(0, "tests")
 torch.set_num_threads(1)
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine.train_config import load_config
 from synthglass.engine.losses import monoglass3d_loss
 from synthglass.model import network
 import importlib.util
 spec = importlib.util.spec_from_file_location("tl", "tests/test_losses.py"); tl = importlib.util.module_from_spec(spec); spec.loader.exec_module(tl)
 cfg = load_config("synthglass/configs/small_cpu.yaml", ["data.sources.0.root=/tmp/r24"])
-splits = engine_data.build_splits(cfg.data, "x"); mix = engine_data.training_mixture(cfg.data, splits, 0, "x"); mix.set_epoch(0)
-batch = engine_data.collate([mix[i] for i in range(8)])
+splits = loaders.build_splits(cfg.data, "x"); mix = loaders.training_mixture(cfg.data, splits, 0, "x"); mix.set_epoch(0)
+batch = loaders.collate([mix[i] for i in range(8)])
 model = network.MonoGlass3D(cfg.model.resolved())
 out = model(batch["image"])
 def leaf(x):

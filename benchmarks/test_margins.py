@@ -57,7 +57,10 @@ DENOISE_THRESHOLDS = {
     "denoise: share of pixels changed": (">", 0.2),
     "denoise: neighbour difference after / before": ("<", 1.0),
 }
-LEARNING_THRESHOLDS = {"IoU on the training renders": (">=", 0.5)}
+LEARNING_THRESHOLDS = {"IoU on the training renders": (">=", 0.5),
+                       "glass-depth δ1 on the training renders": (">=", 0.0),
+                       "glass-depth Abs. Rel. on the training renders": ("<=", 1.0),
+                       "plane loss, last 10 steps / first 10": ("<=", 1.0)}
 
 
 def render_quantities(variant: str, seed: int) -> dict[str, float]:
@@ -125,7 +128,10 @@ def learning_quantities(variant: str, seed: int, steps: int, render_args: list[s
     sys.path.insert(0, str(REPO))
     from tests.test_engine_train import fit_few_renders
 
-    return {"IoU on the training renders": fit_few_renders(data, work / "run", steps)}
+    fit = fit_few_renders(data, work / "run", steps)
+    return {"IoU on the training renders": fit["iou"], "glass-depth δ1 on the training renders": fit["delta1"],
+            "glass-depth Abs. Rel. on the training renders": fit["abs_rel"],
+            "plane loss, last 10 steps / first 10": fit["plane_loss_ratio"]}
 
 
 def summarise(name: str, thresholds: dict, rows: list[tuple[str, int, dict]]) -> str:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import torch
 
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine.losses import monoglass3d_loss
 from synthglass.engine.train_config import load_config
 from synthglass.model import network
@@ -50,8 +50,8 @@ def measure(run: Path, variant: str, stride: int, batch: int, steps: int, warmup
     config = load_config(CONFIG, [f"data.sources.0.root={run}", f"model.variant={variant}",
                                   f"data.width={width}", f"data.height={height}", f"data.batch_size={batch}",
                                   f"loss.stage_label_stride={stride}"])
-    splits = engine_data.build_splits(config.data, str(CONFIG))
-    mixture = engine_data.training_mixture(config.data, splits, 0, str(CONFIG))
+    splits = loaders.build_splits(config.data, str(CONFIG))
+    mixture = loaders.training_mixture(config.data, splits, 0, str(CONFIG))
     torch.manual_seed(0)
     model = network.MonoGlass3D(config.model.resolved())
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, **({"fused": True} if fused_adamw else {}))
@@ -60,7 +60,7 @@ def measure(run: Path, variant: str, stride: int, batch: int, steps: int, warmup
     for step in range(warmup + steps):
         start = time.perf_counter()
         items = [mixture[(step * batch + i) % len(mixture)] for i in range(batch)]
-        data = engine_data.collate(items)
+        data = loaders.collate(items)
         loaded = time.perf_counter()
         output = model(data["image"])
         forward = time.perf_counter()

@@ -34,7 +34,7 @@ import torch
 from torch.autograd.profiler import record_function
 from torch.profiler import ProfilerActivity, profile
 
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine.losses import LossConfig, monoglass3d_loss
 from synthglass.engine.train_config import load_config
 from synthglass.model import network
@@ -89,11 +89,11 @@ def _batch(run: Path, variant: str, width: int, height: int, batch: int) -> tupl
                  f"data.height={height}", f"data.batch_size={batch}"]
     config = load_config(CONFIG, overrides)
     loss = config.loss if variant == "small-cnn" else LossConfig()
-    splits = engine_data.build_splits(config.data, str(CONFIG))
-    mixture = engine_data.training_mixture(config.data, splits, 0, str(CONFIG))
+    splits = loaders.build_splits(config.data, str(CONFIG))
+    mixture = loaders.training_mixture(config.data, splits, 0, str(CONFIG))
     mixture.set_epoch(0)
     model_config = config.model.resolved() if variant == "small-cnn" else network.VARIANTS[variant]()
-    return engine_data.collate([mixture[i] for i in range(batch)]), loss, model_config
+    return loaders.collate([mixture[i] for i in range(batch)]), loss, model_config
 
 
 def profile_case(run: Path, variant: str, width: int, height: int, batch: int, steps: int,

@@ -18,7 +18,7 @@ import yaml
 from PIL import Image
 
 from synthglass.cli import main
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine.metrics import by_name as metric_by_name
 from synthglass.engine import train_config
 from synthglass.engine.evaluate import METRIC_NAMES
@@ -722,7 +722,7 @@ def test_smoke_baselines_are_the_trivial_predictors_measured_on_the_test_split(s
     rows = {row["source"]: row for row in read_results(out) if row["source"].startswith("baseline:")}
     target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
     base = train_config.load_config(config.base_train, list(config.set))
-    dataset, _ = engine_data.evaluation_dataset("gs3d", target, "test", base.data.width, base.data.height,
+    dataset, _ = loaders.evaluation_dataset("gs3d", target, "test", base.data.width, base.data.height,
                                                 0.0, base.data.val_fraction)
     fractions = [float(dataset[i]["glass_mask"].mean()) for i in range(len(dataset))]
     glass = rows["baseline:all_glass"]

@@ -10,7 +10,7 @@ from torch.utils.data import DataLoader
 
 from synthglass.data.mixture import MixtureDataset
 from synthglass.engine.train_config import DataSection, SourceSection
-from synthglass.engine.data import (EpochBatches, ShardBatches, build_splits, collate, epoch_batches, source_split,
+from synthglass.engine.loaders import (EpochBatches, ShardBatches, build_splits, collate, epoch_batches, source_split,
                                     training_mixture)
 from synthglass.engine.logging import CsvLog, read_csv
 from synthglass.errors import UserError

@@ -437,17 +437,21 @@ def test_unknown_monitor_is_refused_before_anything_is_written(rendered, tmp_pat
 FIT_STEPS = 150
 
 
-def fit_few_renders(data: Path, out: Path, steps: int = FIT_STEPS) -> float:
+def fit_few_renders(data: Path, out: Path, steps: int = FIT_STEPS) -> dict[str, float]:
     """Train the tiny model from scratch on the training split of a render run (5 of its 8
-    samples), without augmentation, for `steps` steps; returns its mean IoU on those images."""
+    samples), without augmentation, for `steps` steps; returns its mean IoU, glass-depth δ1 and
+    Abs. Rel. on those images, and the mean plane loss of the last 10 steps over the first 10."""
     from synthglass.engine.evaluate import evaluate_checkpoint
 
     config = load_config(SMOKE, [f"data.sources.0.root={data}", *QUIET, "data.hflip=0", "data.vflip=0",
                                  "data.batch_size=5", "train.epochs=100000", f"train.max_steps={steps}",
                                  "train.val_every=100000", "optim.lr=2e-3", "optim.backbone_lr=2e-3"])
     train(config, out, device="cpu", origin="test")
-    report = evaluate_checkpoint(out / "last.pt", data, split="train", batch_size=5)
-    return float(report["overall"]["segmentation"]["iou"])
+    report = evaluate_checkpoint(out / "last.pt", data, split="train", batch_size=5)["overall"]
+    plane = [float(row["loss_plane"]) for row in read_csv(out / "train.csv")]
+    return {"iou": float(report["segmentation"]["iou"]), "delta1": float(report["depth"]["delta1"]),
+            "abs_rel": float(report["depth"]["abs_rel"]),
+            "plane_loss_ratio": float(np.mean(plane[-10:]) / np.mean(plane[:10]))}
 
 
 def test_the_tiny_model_fits_a_few_renders(rendered, tmp_path):
@@ -456,11 +460,11 @@ def test_the_tiny_model_fits_a_few_renders(rendered, tmp_path):
     measured 0.844-0.954 (`python benchmarks/test_margins.py learning`, BENCHMARKS.md, Test
     margins): 0.5 lies 3.1 spreads below the lowest, and above the 0.35 that predicting glass
     everywhere scores on these training images."""
-    iou = fit_few_renders(rendered, tmp_path / "fit")
+    fit = fit_few_renders(rendered, tmp_path / "fit")
     rows = read_csv(tmp_path / "fit" / "train.csv")
     assert len(rows) == FIT_STEPS
     assert float(rows[-1]["loss_seg"]) < float(rows[0]["loss_seg"])
-    assert iou >= 0.5
+    assert fit["iou"] >= 0.5
 
 
 @pytest.mark.filterwarnings("ignore:epoch")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from synthglass.engine.data import build_splits, save_split_records, source_split
+from synthglass.engine.loaders import build_splits, save_split_records, source_split
 from synthglass.engine.train_config import DataSection, SourceSection
 from synthglass.formats import gs3d, jsonio
 from synthglass.formats.splits import (capped, gs3d_split, index_split, native_split, real_fraction_subset,

@@ -10,7 +10,7 @@ positions and every block holds exactly the largest-remainder rounding of B * w_
 items of source s (round(ratio * B) for two sources), shuffled within the block; the last,
 partial block is rounded the same way. Exact ties of the remainders (ratio 0.5 with an odd B)
 rotate from block to block (block k favours source k mod S first), so no source always gets
-the extra item. A loader must then take whole blocks as batches (`engine.data.EpochBatches`
+the extra item. A loader must then take whole blocks as batches (`engine.loaders.EpochBatches`
 with `blocks=True`). Over an epoch each source's share is its per-block count / B.
 """
 

@@ -18,7 +18,7 @@ import torch
 
 from synthglass.engine import metrics
 from synthglass.engine import checkpoint as checkpoints
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine import distributed
 from synthglass.engine.losses import LossConfig, monoglass3d_loss
 from synthglass.errors import UserError
@@ -81,7 +81,7 @@ def image_records(model: torch.nn.Module, loader, device: torch.device, amp: str
     """
     model.eval()
     records, loss_sum, count = [], 0.0, 0
-    for batch in engine_data.batches_of(loader):
+    for batch in loaders.batches_of(loader):
         batch = to_device(batch, device)
         with autocast(device, amp):
             output = model(batch["image"])
@@ -143,8 +143,8 @@ def validate(model, datasets: dict, batch_size: int, workers: int, context: dist
     results: dict[str, float] = {}
     per_source: list[dict[str, float]] = []
     for label, dataset in datasets.items():
-        batches = engine_data.ShardBatches(len(dataset), batch_size, context.rank, context.world_size)
-        loader = engine_data.loader(dataset, batches, workers, context.device.type == "cuda")
+        batches = loaders.ShardBatches(len(dataset), batch_size, context.rank, context.world_size)
+        loader = loaders.loader(dataset, batches, workers, context.device.type == "cuda")
         records, loss_sum, count = image_records(model, loader, context.device, amp, loss_config)
         totals = distributed.all_sum(torch.tensor([loss_sum, float(count)], dtype=torch.float64,
                                                   device=context.device), context).cpu()
@@ -195,16 +195,16 @@ def evaluate_checkpoint(ckpt: Path, data_dir: Path, split: str = "test", batch_s
     model, payload = load_model(ckpt, context.device)
     width, height = training_size(payload, ckpt)
     data_config = payload["train_config"].get("data", {})
-    kind = engine_data.detect_kind(data_dir)
-    dataset, groups = engine_data.evaluation_dataset(
+    kind = loaders.detect_kind(data_dir)
+    dataset, groups = loaders.evaluation_dataset(
         kind, data_dir, split, width, height,
         native_test_fraction=float(data_config.get("native_test_fraction", 0.1)),
         val_fraction=float(data_config.get("val_fraction", 0.1)),
     )
     if len(dataset) == 0:
         raise UserError(f"{data_dir}: the {split} split is empty")
-    batches = engine_data.ShardBatches(len(dataset), batch_size, 0, 1)
-    loader = engine_data.loader(dataset, batches, workers, context.device.type == "cuda")
+    batches = loaders.ShardBatches(len(dataset), batch_size, 0, 1)
+    loader = loaders.loader(dataset, batches, workers, context.device.type == "cuda")
     records, _, _ = image_records(model, loader, context.device, amp)
     for record, group in zip(records, groups):
         record["group"] = group

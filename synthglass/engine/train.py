@@ -8,7 +8,7 @@ A run folder holds `config.yaml` (the resolved config), `model.yaml` (every arch
 
 Resume restores the model, optimiser, scheduler, loss scaler, the torch RNG state of every
 process, the step, the epoch and the position inside it; the data order and augmentation are
-functions of (seed, epoch, position) (see `engine.data`), so a resumed run repeats the losses of
+functions of (seed, epoch, position) (see `engine.loaders`), so a resumed run repeats the losses of
 an uninterrupted one. The checkpoint also holds the training seconds so far (`progress["seconds"]`),
 so a run's summary counts the time of every process that trained it: each earlier process up to
 its last checkpoint, and this one (a checkpoint written before the field existed counts as 0 s). A NaN or Inf loss or gradient norm skips its step on every process; after
@@ -28,7 +28,7 @@ from torch.nn.parallel import DistributedDataParallel
 
 from synthglass import identity
 from synthglass.engine import checkpoint as checkpoints
-from synthglass.engine import data as engine_data
+from synthglass.engine import loaders
 from synthglass.engine import distributed, evaluate
 from synthglass.engine.logging import CsvLog, TensorBoardLog, progress_bar
 from synthglass.engine.losses import monoglass3d_loss
@@ -74,10 +74,10 @@ class Trainer:
         torch.set_num_threads(config.train.threads or distributed.default_threads(context))
         # Everything that can fail on bad input is checked before the run folder is touched.
         payload = self._check_folder(init, resume)
-        self.splits = engine_data.build_splits(config.data, origin)
+        self.splits = loaders.build_splits(config.data, origin)
         samples = Path(config.data.sample_cache_dir) if config.data.sample_cache_dir else self.out / SAMPLE_CACHE
-        self.mixture = engine_data.training_mixture(config.data, self.splits, config.train.seed, origin, samples)
-        self.val_sets = engine_data.validation_datasets(config.data, self.splits, samples)
+        self.mixture = loaders.training_mixture(config.data, self.splits, config.train.seed, origin, samples)
+        self.val_sets = loaders.validation_datasets(config.data, self.splits, samples)
         self._check_validation_keys()
         torch.manual_seed(config.train.seed)  # the same initial weights on every process
         model = network.MonoGlass3D(self.model_config)
@@ -156,7 +156,7 @@ class Trainer:
         (self.out / "model.yaml").write_text(
             yaml.safe_dump(checkpoints.model_config_to_dict(self.model_config), sort_keys=False,
                            default_flow_style=None), encoding="utf-8")
-        engine_data.save_split_records(self.out / "splits.json", self.splits)
+        loaders.save_split_records(self.out / "splits.json", self.splits)
 
     def _optimizer(self, model: network.MonoGlass3D) -> torch.optim.Optimizer:
         optim = self.config.optim
@@ -306,10 +306,10 @@ class Trainer:
 
     # ------------------------------------------------------------------ the loop
 
-    def epoch_batches(self, epoch: int, start: int = 0) -> engine_data.EpochBatches:
+    def epoch_batches(self, epoch: int, start: int = 0) -> loaders.EpochBatches:
         """This process's batches of mixture positions in `epoch` (sets the mixture's epoch)."""
         self.mixture.set_epoch(epoch)
-        return engine_data.epoch_batches(self.mixture, self.config.data, self.context.rank, self.context.world_size,
+        return loaders.epoch_batches(self.mixture, self.config.data, self.context.rank, self.context.world_size,
                                          start)
 
     def run(self) -> dict:
@@ -334,14 +334,14 @@ class Trainer:
                                     f"batch_size {data.batch_size} x {world} processes")
             generator = torch.Generator().manual_seed(train.seed)  # keeps the global RNG out of the loader
             loader = torch.utils.data.DataLoader(
-                self.mixture, batch_sampler=batches, num_workers=data.num_workers, collate_fn=engine_data.collate,
+                self.mixture, batch_sampler=batches, num_workers=data.num_workers, collate_fn=loaders.collate,
                 pin_memory=self.context.device.type == "cuda", generator=generator)
             bar = progress_bar(batches.batches, f"epoch {epoch + 1}/{train.epochs}",
                                train.progress and self.context.is_main)
             bar.update(self.progress["batch"])
             self.model.train()
             tick = time.perf_counter()
-            for batch in engine_data.batches_of(loader):
+            for batch in loaders.batches_of(loader):
                 self.progress["skipped_samples"] += int(sum(batch["skipped"]))
                 losses = self._step(batch)
                 self.progress["batch"] += 1

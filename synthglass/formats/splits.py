@@ -14,7 +14,7 @@
   larger one. Validation is never cut by `real_fraction`, and test is never cut.
 
 Every key is SHA-256 of a prefixed name, so the splits are the same on every machine.
-engine/data builds a training run's splits here and saves their members next to the run.
+engine/loaders builds a training run's splits here and saves their members next to the run.
 """
 
 from __future__ import annotations

@@ -50,10 +50,10 @@ class ConstantPredictor(nn.Module):
 def _split(root: Path, split: str, width: int, height: int, val_fraction: float, test_fraction: float = 0.0):
     """One split of a GS3D root or a render run (a run split as training splits it with
     `data.native_test_fraction` = test_fraction)."""
-    from synthglass.engine import data as engine_data  # deferred: loads timm and torchvision
+    from synthglass.engine import loaders  # deferred: loads timm and torchvision
 
-    kind = engine_data.detect_kind(root)
-    return engine_data.evaluation_dataset(kind, root, split, width, height, test_fraction, val_fraction)[0]
+    kind = loaders.detect_kind(root)
+    return loaders.evaluation_dataset(kind, root, split, width, height, test_fraction, val_fraction)[0]
 
 
 def median_glass_depth(target: Path, width: int, height: int, val_fraction: float, test_fraction: float = 0.0) -> float:
@@ -76,11 +76,11 @@ def evaluate_predictor(model: nn.Module, target: Path, width: int, height: int, 
                        test_fraction: float = 0.0) -> dict:
     """{"metrics": means over the images of `split`, "test_images": their number} of a model or a
     ConstantPredictor, by the evaluation code of the cells."""
-    from synthglass.engine import data as engine_data, evaluate  # deferred: loads timm and torchvision
+    from synthglass.engine import evaluate, loaders  # deferred: loads timm and torchvision
 
     dataset = _split(target, split, width, height, val_fraction, test_fraction)
-    batches = engine_data.ShardBatches(len(dataset), batch_size, 0, 1)
-    loader = engine_data.loader(dataset, batches, 0, False)
+    batches = loaders.ShardBatches(len(dataset), batch_size, 0, 1)
+    loader = loaders.loader(dataset, batches, 0, False)
     records, _, _ = evaluate.image_records(model.to(device), loader, device)
     return {"metrics": evaluate.mean_metrics(records), "test_images": len(records)}
 

@@ -2,7 +2,7 @@
 split (or the frames of chosen test groups), the RGB, the ground truth (glass and glass depth)
 and, for each of a few cells, the glass it predicts (probability > 0.5) and the depth of its
 predicted planes on that glass. The frames are read by the evaluation code
-(`engine.data.evaluation_dataset`) at the cells' training size, so what is shown is what was
+(`engine.loaders.evaluation_dataset`) at the cells' training size, so what is shown is what was
 scored.
 """
 
@@ -24,7 +24,7 @@ def prediction_sheet(path: Path, target: Path, checkpoints: dict[str, Path], fra
                      tile_width: int = 160, test_groups: list[str] | None = None) -> Path:
     """Write the sheet of `checkpoints` (label -> best.pt) on the first `frames` test frames, or,
     with `test_groups`, on the first `frames` frames of those groups (sequences), group by group."""
-    from synthglass.engine import data as engine_data, evaluate  # deferred: loads timm and torchvision
+    from synthglass.engine import evaluate, loaders  # deferred: loads timm and torchvision
 
     models = {}
     size = None
@@ -33,13 +33,13 @@ def prediction_sheet(path: Path, target: Path, checkpoints: dict[str, Path], fra
         models[label] = model
         size = size or evaluate.training_size(payload, checkpoint)
     width, height = size
-    dataset, groups = engine_data.evaluation_dataset("gs3d", target, "test", width, height, 0.0, 0.1)
+    dataset, groups = loaders.evaluation_dataset("gs3d", target, "test", width, height, 0.0, 0.1)
     indices = list(range(len(dataset)))
     if test_groups is not None:
         indices = [index for name in test_groups for index in indices if groups[index] == name]
     rows, names = [], []
     for index in indices[:frames]:
-        item = engine_data.collate([dataset[index]])
+        item = loaders.collate([dataset[index]])
         rgb = (item["image"][0].permute(1, 2, 0).clamp(0, 1).numpy() * 255).astype(np.uint8)
         glass = item["glass_mask"][0].numpy() > 0.5
         depth = torch.where(item["depth_valid"], item["glass_depth"], 0.0)[0].numpy()
