@@ -44,7 +44,7 @@ def fingerprint(run: Path) -> dict[str, str]:
 
 def render_all(out: Path, n: int, width: int, height: int, spp: int) -> dict:
     result = {}
-    for family in resources.names(resources.SCENES):
+    for family in resources.names(resources.FAMILIES):
         run = out / family
         command = [sys.executable, "-m", "synthglass", "render", "--scene", family, "--n", str(n),
                    "--width", str(width), "--height", str(height), "--spp", str(spp), "--out", str(run.resolve()),

@@ -32,7 +32,7 @@ def scene_digest(scene) -> str:
 
 def fingerprint(n: int) -> dict[str, str]:
     prints = {}
-    for name in resources.names(resources.SCENES):
+    for name in resources.names(resources.FAMILIES):
         family = family_config.load_family(resources.scene_file(name))
         variants = {"all_on": family} | {
             f"{knob}_off": family_schema.with_knob_off(family, knob) for knob in family_schema.KNOBS}

@@ -1,4 +1,4 @@
-"""Scene-family files (`synthglass/scenes/*.yaml`): parsing, mixes, overrides, writing, docs.
+"""Scene-family files (`synthglass/families/*.yaml`): parsing, mixes, overrides, writing, docs.
 
 A family file names itself (`family`) and its builder (`builder`, a `Family` that a module of
 `synthglass.scene` declares, found by `synthglass.scene.builders.FAMILIES`) and fills sections

@@ -1,6 +1,6 @@
 """The files that ship inside the package: scene families and example configs.
 
-`synthglass/scenes/*.yaml` are the scene families (`--scene NAME`), `synthglass/configs/*.yaml`
+`synthglass/families/*.yaml` are the scene families (`--scene NAME`), `synthglass/configs/*.yaml`
 the training and study configs (`--config NAME`). They are package data, so an installed
 synthglass finds them wherever it runs; a name is a file's stem (`office`, `smoke`).
 
@@ -20,13 +20,13 @@ import yaml
 
 from synthglass.errors import UserError
 
-SCENES = "scenes"
+FAMILIES = "families"
 CONFIGS = "configs"
-_WHAT = {SCENES: "scene family", CONFIGS: "config"}
+_WHAT = {FAMILIES: "scene family", CONFIGS: "config"}
 
 
 def folder(kind: str) -> Path:
-    """The packaged folder of `kind` (SCENES or CONFIGS)."""
+    """The packaged folder of `kind` (FAMILIES or CONFIGS)."""
     root = resources.files("synthglass") / kind
     # Families and configs are read by path (a mix's members lie beside it), which a package on
     # disk, as pip installs it, gives; a zipped one does not.
@@ -65,7 +65,7 @@ def find(kind: str, name_or_path: str | Path, beside: Path | None = None) -> Pat
 
 def scene_file(name_or_path: str | Path | None) -> Path:
     """A `--scene` value: a family file, or a packaged family by name (default: the mix)."""
-    return find(SCENES, name_or_path or "mix")
+    return find(FAMILIES, name_or_path or "mix")
 
 
 def config_file(name_or_path: str | Path, beside: Path | None = None) -> Path:

@@ -26,7 +26,7 @@ from synthglass.family_config import (
 from synthglass.errors import UserError
 from synthglass.identity import config_digest
 
-SCENES = Path(__file__).resolve().parents[1] / "synthglass" / "scenes"
+SCENES = Path(__file__).resolve().parents[1] / "synthglass" / "families"
 DEFAULT = SCENES / "default.yaml"
 
 

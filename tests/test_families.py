@@ -18,7 +18,7 @@ from synthglass.scene.raycast import RectSet, cast_pixel_rays
 from synthglass.scene.materials import NEUTRAL_GREYS
 from tests.test_scene import coplanar_overlaps, flatten, same
 
-SCENES = Path(__file__).resolve().parents[1] / "synthglass" / "scenes"
+SCENES = Path(__file__).resolve().parents[1] / "synthglass" / "families"
 FAMILIES = sorted(p.stem for p in SCENES.glob("*.yaml") if p.stem != "mix")
 WIDTH, HEIGHT = 80, 64
 SEEDS = range(3)

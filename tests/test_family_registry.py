@@ -27,8 +27,8 @@ from synthglass.scene.builders import discover_families
 
 def packaged_builders() -> set[str]:
     """The builders the packaged family files name (a mix names none)."""
-    return {load_family(resources.find(resources.SCENES, name)).builder
-            for name in resources.names(resources.SCENES) if name != "mix"}
+    return {load_family(resources.find(resources.FAMILIES, name)).builder
+            for name in resources.names(resources.FAMILIES) if name != "mix"}
 
 
 def test_every_family_is_registered_under_its_name_with_its_config_class():
@@ -43,9 +43,9 @@ def test_every_family_is_registered_under_its_name_with_its_config_class():
         assert builder_sections(name) == COMMON_SECTIONS + family.config.sections
 
 
-@pytest.mark.parametrize("name", [n for n in resources.names(resources.SCENES) if n != "mix"])
+@pytest.mark.parametrize("name", [n for n in resources.names(resources.FAMILIES) if n != "mix"])
 def test_a_family_file_parses_into_its_builders_config_class(name):
-    config = load_family(resources.find(resources.SCENES, name))
+    config = load_family(resources.find(resources.FAMILIES, name))
     assert type(config) is FAMILIES[config.builder].config
 
 
@@ -58,11 +58,11 @@ def test_an_unknown_builder_lists_the_registered_ones(tmp_path):
 
 
 def test_a_set_naming_a_section_of_another_builder_is_refused_as_in_a_file():
-    default = resources.find(resources.SCENES, "default")
+    default = resources.find(resources.FAMILIES, "default")
     refused = r"^--set corridor.length_m=12: section corridor is not read by builder room"
     with pytest.raises(UserError, match=refused):
         load_family(default, ["corridor.length_m=12"])
-    corridor = load_family(resources.find(resources.SCENES, "corridor"), ["corridor.length_m=12"])
+    corridor = load_family(resources.find(resources.FAMILIES, "corridor"), ["corridor.length_m=12"])
     assert corridor.corridor.length_m.lo == corridor.corridor.length_m.hi == 12.0
 
 
@@ -124,8 +124,8 @@ def test_a_builder_declared_twice_or_a_family_of_another_type_is_refused(tmp_pat
 
 
 def test_a_scene_records_the_builder_its_config_names():
-    for name in resources.names(resources.SCENES):
-        config = load_family(resources.find(resources.SCENES, name))
+    for name in resources.names(resources.FAMILIES):
+        config = load_family(resources.find(resources.FAMILIES, name))
         scene, built_by = build_scene_and_config(config, scene_rng(0, 0))
         assert scene.info["builder"] == built_by.builder
         assert scene.family == built_by.family

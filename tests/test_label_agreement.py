@@ -23,7 +23,7 @@ from synthglass.labels import agreement as label_agreement
 from synthglass.labels.compute import compute_labels
 from synthglass.scene import build_scene, scene_rng
 
-FAMILIES = [name for name in resources.names(resources.SCENES) if name != "mix"]
+FAMILIES = [name for name in resources.names(resources.FAMILIES) if name != "mix"]
 SEEDS = range(5)
 WIDTH, HEIGHT = 40, 32
 # At most this many band pixels per family over its 5 images (0.5 % of 6400 pixels).

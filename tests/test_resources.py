@@ -23,10 +23,10 @@ def elsewhere(tmp_path, monkeypatch):
 
 
 def test_packaged_names_resolve_from_any_folder(elsewhere):
-    assert {"mix", "default", "office"} <= set(resources.names(resources.SCENES))
+    assert {"mix", "default", "office"} <= set(resources.names(resources.FAMILIES))
     assert {"smoke", "domain_gap", "domain_gap_smoke"} <= set(resources.names(resources.CONFIGS))
-    assert resources.scene_file(None) == resources.folder(resources.SCENES) / "mix.yaml"
-    assert resources.scene_file("office.yaml").parent == resources.folder(resources.SCENES)
+    assert resources.scene_file(None) == resources.folder(resources.FAMILIES) / "mix.yaml"
+    assert resources.scene_file("office.yaml").parent == resources.folder(resources.FAMILIES)
     assert len(load_family(resources.scene_file(None)).mix) >= 10  # the mix finds its members beside it
     assert train_config.load_config("smoke").model.variant == "tiny"
 
@@ -60,7 +60,7 @@ def test_copies_keep_their_references(elsewhere):
 def test_listing_names_every_packaged_file(capsys):
     assert main(["families"]) == 0
     out = capsys.readouterr().out
-    assert all(f"  {name} " in out for name in resources.names(resources.SCENES))
+    assert all(f"  {name} " in out for name in resources.names(resources.FAMILIES))
     assert main(["configs"]) == 0
     assert "domain_gap_smoke" in capsys.readouterr().out
 
@@ -85,4 +85,4 @@ def test_copy_refuses_to_overwrite(elsewhere, capsys):
     assert "would overwrite" in capsys.readouterr().err
     assert sorted(p.name for p in (elsewhere / "scenes").iterdir()) == ["office.yaml"]
     with pytest.raises(UserError, match="would overwrite"):
-        resources.copy_to(resources.SCENES, elsewhere / "scenes")
+        resources.copy_to(resources.FAMILIES, elsewhere / "scenes")

@@ -25,7 +25,7 @@ from synthglass.scene.lighting import light_color, luminance
 from synthglass.scene.materials import sample_palette
 from synthglass.scene.room import split_wall
 
-DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "scenes" / "default.yaml"
+DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "families" / "default.yaml"
 SEEDS = range(50)
 WIDTH, HEIGHT = 80, 64
 

@@ -23,7 +23,7 @@ from synthglass.render.sensor import (
 )
 from synthglass.seeds import sensor_rng
 
-DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "scenes" / "default.yaml"
+DEFAULT = Path(__file__).resolve().parents[1] / "synthglass" / "families" / "default.yaml"
 ALL_OFF = SensorConfig(vignetting=False, blur=False, noise=False, white_balance=False, jpeg=False)
 # Every effect on, each applied with certainty and with visible strength.
 ALL_ON = SensorConfig(blur_probability=1.0, jpeg_probability=1.0, vignetting_strength=Range(0.3, 0.3),

@@ -50,7 +50,7 @@ def wheel(tmp_path_factory) -> tuple[Path, str]:
 def test_wheel_holds_the_families_and_configs_and_builds_without_warnings(wheel):
     path, log = wheel
     names = set(zipfile.ZipFile(path).namelist())
-    for kind in (resources.SCENES, resources.CONFIGS):
+    for kind in (resources.FAMILIES, resources.CONFIGS):
         for name in resources.names(kind):
             assert f"synthglass/{kind}/{name}.yaml" in names
     assert "deprecated" not in log  # e.g. setuptools' `project.license` as a TOML table

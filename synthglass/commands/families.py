@@ -17,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    return list_or_copy(resources.SCENES, args.copy, "--scene")
+    return list_or_copy(resources.FAMILIES, args.copy, "--scene")
 
 
 def list_or_copy(kind: str, copy: Path | None, option: str) -> int:

@@ -9,7 +9,7 @@ hemisphere find how open it is), the other lamps, and an ambient term for interr
 and sky seen directly count with their own radiance. Highlight protection then keeps a lit
 ceiling or a sunlit sky from blowing out.
 
-Calibration (INFLOW_WEIGHT, METER_CORRECTION): 8 scenes of each of the ten families of scenes/,
+Calibration (INFLOW_WEIGHT, METER_CORRECTION): 8 scenes of each of the ten families of synthglass/families/,
 path traced at 64 x 52 px, 32 spp, exposure 0, log-average of 4 x 4 pixel means, against the meter:
 log2(rendered / metered) had mean +0.14 and standard deviation 0.59 over the 80 scenes (per family
 means from -0.45, atrium, to +0.87, curtain wall; default family +0.07, sd 0.26). The previous
