@@ -27,7 +27,7 @@ from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
 from synthglass.study import cells as study_cells
 from synthglass.study import data as study_data
-from synthglass.study import aggregate, results_csv, results_md
+from synthglass.study import aggregate, results_csv, results_md, table_rows
 from synthglass.study import plots as study_plots
 from synthglass.study import run as study_run
 from synthglass.study.rows import CellRow
@@ -590,11 +590,18 @@ def smoke(tmp_path_factory):
     LOG.clear()
     summary = study_run.StudyRunner(config, out, str(SMOKE), device="cpu", log=quiet).run()
     SMOKE_LOG[:] = LOG
+    snapshot = out.with_name("smoke-as-run")  # what the run wrote, before other tests rerun cells
+    shutil.copytree(out / "rows", snapshot / "rows")
+    for name in ("results.csv", "results_by_group.csv", "results.md"):
+        shutil.copy(out / name, snapshot / name)
+    SMOKE_AS_RUN[:] = [snapshot]
     return out, config, summary
 
 
 SMOKE_LOG: list[str] = []
 """The log of the smoke fixture's run."""
+SMOKE_AS_RUN: list[Path] = []
+"""A folder with the fixture run's rows/, results.csv, results_by_group.csv and results.md."""
 
 
 def read_results(out: Path) -> list[dict]:
@@ -985,3 +992,106 @@ def test_report_only_rewrites_the_outputs(smoke, capsys):
     assert main(["ablate", "--config", str(SMOKE), "--out", str(out), "--report-only"]) == 0
     assert (out / "results.md").is_file() and "wrote" in capsys.readouterr().out
     assert [row["status"] for row in read_results(out)] == ["finished"] * (4 + 4)  # cells, then baselines
+
+
+# ----------------------------------------------------------------------------- rows as units
+
+SMOKE_ROWS = ["sources/real_only-f0.5", "sources/real_only-f1", "sources/pretrain_finetune-n6-f0.5",
+              "sources/pretrain_finetune-n6-f1", "sources/baselines"]
+
+
+def test_list_rows_names_each_row_its_cells_and_what_it_needs(capsys):
+    assert main(["ablate", "--config", str(SMOKE), "--list-rows"]) == 0
+    lines = [line.split("\t") for line in capsys.readouterr().out.splitlines()]
+    assert [line[0] for line in lines] == SMOKE_ROWS
+    assert [line[1] for line in lines] == ["1 cell(s)"] * 4 + ["the baselines"]
+    assert lines[0][2] == "needs: target" and lines[4][2] == "needs: target"
+    assert re.fullmatch(r"needs: target; pool all-knobs: first 9 renders; pretraining pretrain-n6-s0-\w{8}",
+                        lines[2][2])
+    # Every table of the CPU study; the names follow the config, not the seeds.
+    config = load_config(CPU)
+    rows = table_rows.table_rows(config)
+    assert list(rows) == list(table_rows.table_rows(load_config(CPU, ["matrix.seeds=[7]"])))
+    assert [name for name in rows if name.startswith("knobs/")] == [
+        "knobs/pretrain_finetune-n250-all_on-f0.1",
+        *[f"knobs/pretrain_finetune-n250-no_{knob}-f0.1" for knob in config.matrix.knobs]]
+    assert [name for name in rows if name.startswith("scale/")] == [
+        f"scale/pretrain_finetune-n{n}-f0.1" for n in config.matrix.synthetic_sizes]
+    assert "sources/synthetic_only-n1000" in rows and "sources/real_only-f0.25" in rows
+    assert all(len(row.cells) == len(config.matrix.seeds) for name, row in rows.items()
+               if name != table_rows.BASELINES_ROW)
+    assert {cell for row in rows.values() for cell in row.cells} == set(study_cells.expand_cells(config))
+    # Rows of two tables may be the same cells: they run once.
+    assert rows["knobs/pretrain_finetune-n250-all_on-f0.1"].cells == rows["scale/pretrain_finetune-n250-f0.1"].cells
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--row", "sources/real_only-f0.5,sources/nope"], "--row sources/nope: no such row; the rows of this "
+                                                       "study are: " + ", ".join(SMOKE_ROWS)),
+    (["--row", "sources/real_only-f1", "--report-only"], "--row and --report-only exclude each other"),
+    (["--rows-from", "rows"], "--rows-from needs --report-only"),
+])
+def test_a_wrong_row_option_is_one_line_and_exit_status_2(tmp_path, capsys, arguments, message):
+    out = tmp_path / "study"
+    assert main(["ablate", "--config", str(SMOKE), "--out", str(out), *arguments]) == 2
+    error = capsys.readouterr().err
+    assert len(error.splitlines()) == 1 and message in error
+    assert not out.exists()
+
+
+IDENTITY_COLUMNS = ("cell_id", "group_id", "source", "real_fraction", "synthetic_size", "knob_off", "mix_ratio",
+                    "seed", "target", "status", "error", "train_steps", "test_images", "checkpoint", "config")
+
+
+def test_one_row_runs_alone_from_an_empty_folder_as_in_the_whole_run(smoke, tmp_path, capsys):
+    name = "sources/pretrain_finetune-n6-f0.5"
+    out = tmp_path / "row"
+    assert main(["ablate", "--config", str(SMOKE), "--out", str(out), "--device", "cpu", "--row", name]) == 0
+    assert "1 cells finished" in capsys.readouterr().out
+    (cell,) = [folder.name for folder in (out / "cells").iterdir()]  # exactly the row's cell ran
+    assert cell.startswith("pretrain_finetune-n6-f0.5-s0-")
+    assert len(list((out / "cache" / "pretrain").iterdir())) == 1  # its pretraining, once
+    assert len(list((out / "cache" / "synthetic").glob("*/pool"))) == 1
+    files = sorted(path.relative_to(out / "rows").as_posix() for path in (out / "rows").rglob("*.csv"))
+    assert files == sorted(f"{row}{suffix}" for row in (name, table_rows.BASELINES_ROW)
+                           for suffix in (".csv", ".by_group.csv"))
+    with open(table_rows.row_file(out / "rows", name), newline="") as handle:
+        (line,) = list(csv.DictReader(handle))
+    whole = {row["cell_id"]: row for row in read_results(SMOKE_AS_RUN[0])}
+    assert line["cell_id"] == cell and cell in whole
+    for column in IDENTITY_COLUMNS + tuple(METRIC_NAMES):  # the same cell and the same numbers
+        assert line[column] == whole[cell][column], column
+    for row in read_results(out):  # the whole matrix in results.csv, the other rows pending
+        assert row["status"] == ("finished" if row["cell_id"] == cell or row["source"].startswith("baseline:")
+                                 else "pending")
+    with open(table_rows.group_file(out / "rows", name), newline="") as handle:
+        groups = list(csv.DictReader(handle))
+    with open(SMOKE_AS_RUN[0] / "results_by_group.csv", newline="") as handle:
+        assert groups == [line for line in csv.DictReader(handle) if line["cell_id"] == cell] != []
+
+
+def test_a_report_from_row_files_alone_is_the_whole_runs(smoke, tmp_path, capsys):
+    ran = SMOKE_AS_RUN[0]
+    assert sorted(path.relative_to(ran / "rows").as_posix() for path in (ran / "rows").rglob("*.csv")) == sorted(
+        f"{row}{suffix}" for row in SMOKE_ROWS for suffix in (".csv", ".by_group.csv"))
+    out = tmp_path / "no-cells"  # no cell folder, no cache: only the row files
+    assert main(["ablate", "--config", str(SMOKE), "--out", str(out), "--report-only",
+                 "--rows-from", str(ran / "rows")]) == 0
+    assert "4 cell(s) read from the row files" in capsys.readouterr().out
+    for name in ("results.csv", "results_by_group.csv"):
+        assert (out / name).read_text() == (ran / name).read_text(), name
+    mine, theirs = ((folder / "results.md").read_text() for folder in (out, ran))
+    tables = [[line for line in text.splitlines() if line.startswith("|")] for text in (mine, theirs)]
+    assert tables[0] == tables[1] and len(tables[0]) > 10  # every table of results.md, hardest groups too
+    assert "(plot_real_fraction.png)" in mine and "(contact_sheet.png)" not in mine
+    assert not (out / "cells").exists() and not (out / "rows").exists()  # row files are read, not written
+    # A cell that the study folder holds finished wins over its row file.
+    study = study_run.StudyRunner(load_config(SMOKE), out, str(SMOKE), device="cpu", log=quiet)
+    cell = next(cell for cell in study.cells if cell.source == "real_only" and cell.real_fraction == 1.0)
+    finish_with_made_up_metrics(study, cell, 0.125)
+    assert main(["ablate", "--config", str(SMOKE), "--out", str(out), "--report-only",
+                 "--rows-from", str(ran / "rows")]) == 0
+    ious = {row["cell_id"]: row["iou"] for row in read_results(out)}
+    assert ious[study.ids[cell]] == "0.125"
+    assert {k: v for k, v in ious.items() if k != study.ids[cell]} == {
+        row["cell_id"]: row["iou"] for row in read_results(ran) if row["cell_id"] != study.ids[cell]}

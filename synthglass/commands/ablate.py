@@ -30,6 +30,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report-only", action="store_true",
                         help="run nothing: rewrite results.csv, results.md and the plots from the "
                              "finished cells")
+    parser.add_argument("--list-rows", action="store_true",
+                        help="print each row of the study's tables (its name, its cells, the synthetic "
+                             "sets and pretrainings it needs) and exit")
+    parser.add_argument("--row", dest="rows", action="append", default=None, metavar="NAME",
+                        help="run only the cells of this row of the tables (--list-rows names them; "
+                             "repeatable or a comma list), with only the data and pretrainings they "
+                             "need; --shard then splits those cells, --prepare renders their data only")
+    parser.add_argument("--rows-from", type=Path, default=None, metavar="FOLDER",
+                        help="with --report-only: take the cells that the study folder does not hold "
+                             "finished or failed from the row files in FOLDER (a study's rows/ folder "
+                             "or a copy of it); the study folder's own cells win")
     parser.add_argument("--print-config", action="store_true",
                         help="print the resolved study config, every field with its docstring, and exit")
 
@@ -51,15 +62,29 @@ def run(args: argparse.Namespace) -> int:
     shard = Shard.parse(args.shard)
     if sum((args.prepare, args.report_only)) > 1:
         raise UserError("--prepare and --report-only exclude each other")
+    if args.rows is not None and args.report_only:
+        raise UserError("--row and --report-only exclude each other (--report-only rewrites the outputs "
+                        "of every row)")
+    if args.rows_from is not None and not args.report_only:
+        raise UserError("--rows-from needs --report-only (a run writes its rows' files into <out>/rows)")
     out = args.out if args.out is not None else Path("runs") / args.config.stem
     study = StudyRunner(config, out, str(args.config), device=args.device, threads=args.threads,
-                        shard=(shard.index, shard.count))  # renders nothing yet
+                        shard=(shard.index, shard.count), rows=args.rows,
+                        rows_from=args.rows_from)  # renders nothing yet
+    if args.list_rows:
+        for row in study.rows.values():
+            sets, jobs = study.row_needs(row)
+            what = f"{len(row.cells)} cell(s)" if row.cells else "the baselines"
+            needs = "; ".join(["target"] + [", ".join(sets)] * bool(sets)
+                              + ["pretraining " + ", ".join(jobs)] * bool(jobs))
+            print(f"{row.name}\t{what}\tneeds: {needs}")
+        return 0
     if args.report_only:
         outputs = study.write_outputs()
         print("wrote " + ", ".join(outputs.values()))
         return 0
     if args.prepare:
-        folders = study.prepare_data()  # every cell's data, whatever --shard says
+        folders = study.prepare_data(study.selected_cells())  # the rows' cells, whatever --shard says
         if study.render_failures:
             raise RenderFailed(f"{len(study.render_failures)} synthetic set(s) could not be rendered: "
                                f"{next(iter(study.render_failures.values()))}")

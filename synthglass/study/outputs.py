@@ -4,7 +4,10 @@ far into rows, then write results.csv and results_by_group.csv (`results_csv`), 
 
 The functions take the study's `run.StudyRunner` (its config, folders, planner and cells) and
 never run a cell or render; the baselines are measured here once (`baselines`, cached in
-baselines.json).
+baselines.json). The step also writes the row file of every row whose cells are all finished or
+failed (`table_rows`), and with `study.rows_from` (a folder of row files) it fills the cells that
+the study folder does not hold finished or failed from those files: the study folder's own
+outcome of a cell wins over a row file's.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from synthglass.study import cells as study_cells, data as study_data
+from synthglass.study import cells as study_cells, data as study_data, table_rows
 from synthglass.study.aggregate import Group, group_rows, sheet_test_groups
 from synthglass.study.plots import (plot_knobs, plot_learning_curves, plot_real_fraction, plot_synthetic_size,
                                     validation_curve)
@@ -37,15 +40,25 @@ def write_outputs(study) -> dict[str, str]:
     from synthglass.engine.evaluate import METRIC_NAMES  # defers torch
 
     study.out.mkdir(parents=True, exist_ok=True)
+    metric_names = list(METRIC_NAMES)
     baselines = baseline_rows(study)
     rows = cell_rows(study)
+    table_rows.write_row_files(study.out / table_rows.ROWS_FOLDER, study.rows, study.ids,
+                               {row.cell_id: row for row in rows}, baselines, metric_names,
+                               study.config.target_label)
+    from_files = 0
+    if study.rows_from is not None:
+        rows, baselines, from_files = merge_row_files(study, rows, baselines, metric_names)
     write_csv(study.out / "results.csv", rows + baselines, list(METRIC_NAMES), study.config.target_label)
     write_group_csv(study.out / "results_by_group.csv", rows, list(METRIC_NAMES))
     outputs = {"csv": str(study.out / "results.csv"), "group_csv": str(study.out / "results_by_group.csv"),
                "md": str(study.out / "results.md")}
     tables = report_tables(study, rows, baselines)
-    plots = draw_plots(study, tables)
-    plots.update(draw_sheets(study, tables))
+    if from_files:
+        study.log(f"{from_files} cell(s) read from the row files of {study.rows_from}: the contact "
+                  "sheets and learning curves leave them out (their folders are not here)")
+    plots = draw_plots(study, tables, keep_old=study.rows_from is not None)
+    plots.update(draw_sheets(study, tables, keep_old=study.rows_from is not None))
     outputs.update({name: str(study.out / file) for name, file in plots.items()})
     tables.notes = notes(study, rows)
     report = study.config.report
@@ -70,6 +83,28 @@ def cell_rows(study) -> list[CellRow]:
                       own_run=study.planner.cell_config(cell) is not None)
         rows.append(read_cell_outcome(row, study.out / "cells" / study.ids[cell], study.out))
     return rows
+
+
+def merge_row_files(study, rows: list[CellRow], baselines: list[CellRow],
+                    metric_names: list[str]) -> tuple[list[CellRow], list[CellRow], int]:
+    """`rows` with each pending cell's outcome (status, error, metrics, timings, stored paths,
+    per-test-group scores) taken from the row files of `study.rows_from` when they hold it, and
+    the baselines from there when the study folder has none; a cell finished or failed in the
+    study folder keeps its own. Returns (rows, baselines, how many cells came from files)."""
+    from synthglass.study.sources import BASELINE_PREFIX
+
+    found = table_rows.read_row_files(Path(study.rows_from), study.rows, metric_names)
+    merged, from_files = [], 0
+    for row in rows:
+        saved = found.get(row.cell_id)
+        if row.status == "pending" and saved is not None:
+            row.status, row.error, row.metrics = saved.status, saved.error, saved.metrics
+            row.info, row.test_groups = saved.info, saved.test_groups
+            from_files += 1
+        merged.append(row)
+    if not baselines:
+        baselines = [row for row in found.values() if row.source.startswith(BASELINE_PREFIX)]
+    return merged, baselines, from_files
 
 
 def baseline_rows(study) -> list[CellRow]:
@@ -120,17 +155,19 @@ def report_tables(study, rows: list[CellRow], baselines: list[CellRow]) -> Repor
 # ----------------------------------------------------------------------------- plots and sheets
 
 
-def _keep(study, name: str, drawn: bool, plots: dict[str, str]) -> None:
+def _keep(study, name: str, drawn: bool, plots: dict[str, str], keep_old: bool = False) -> None:
     """Record a drawn plot; remove the file a plot that was not drawn left from an earlier matrix
-    (one that this one has no data for)."""
+    (one that this one has no data for), unless `keep_old` (a plot that needs cell folders, in a
+    report partly from row files: its old file is left as it is, unlinked)."""
     if drawn:
         plots[name] = PLOT_FILES[name]
-    elif (study.out / PLOT_FILES[name]).is_file():
+    elif not keep_old and (study.out / PLOT_FILES[name]).is_file():
         (study.out / PLOT_FILES[name]).unlink()
 
 
-def draw_plots(study, tables: ReportTables) -> dict[str, str]:
-    """The metric plots and the learning curves: {name: file in the study folder} of those drawn."""
+def draw_plots(study, tables: ReportTables, keep_old: bool = False) -> dict[str, str]:
+    """The metric plots and the learning curves: {name: file in the study folder} of those drawn
+    (`keep_old`: see `_keep`, for the learning curves)."""
     metrics = list(study.config.report.plot_metrics)
     plots: dict[str, str] = {}
     knob_pairs = [(s, g, b) for s, g, b in tables.knobs if g.knob_off is not None and b is not None]
@@ -143,13 +180,14 @@ def draw_plots(study, tables: ReportTables) -> dict[str, str]:
         what = ("pretraining on renders" if name == "curves_pretrain"
                 else "runs on the target's training split")
         _keep(study, name, plot_learning_curves(study.out / PLOT_FILES[name], curves, metrics,
-                                                f"{tables.title}: {what} (first seed)"), plots)
+                                                f"{tables.title}: {what} (first seed)"), plots, keep_old)
     return plots
 
 
-def draw_sheets(study, tables: ReportTables) -> dict[str, str]:
+def draw_sheets(study, tables: ReportTables, keep_old: bool = False) -> dict[str, str]:
     """The contact sheets of real_only beside pretrain_finetune (`sheet_checkpoints`): the first
-    test frames, and the frames of the hardest test groups. {} until both cells are finished."""
+    test frames, and the frames of the hardest test groups. {} until both cells are finished
+    (`keep_old`: see `_keep`)."""
     checkpoints = sheet_checkpoints(study)
     if not checkpoints:
         return {}
@@ -162,7 +200,7 @@ def draw_sheets(study, tables: ReportTables) -> dict[str, str]:
     if hardest:
         prediction_sheet(study.out / PLOT_FILES["sheet_hardest"], study.target, checkpoints, frames,
                          test_groups=hardest)
-    _keep(study, "sheet_hardest", bool(hardest), plots)
+    _keep(study, "sheet_hardest", bool(hardest), plots, keep_old)
     return plots
 
 
@@ -223,7 +261,7 @@ def notes(study, rows: list[CellRow]) -> list[str]:
     lines += [f"Cells: {len(rows) - len(failed) - len(pending)} finished, {len(failed)} failed, "
               f"{len(pending)} pending. Measured time: training and evaluation of the cells "
               f"{_duration(seconds)}, pretraining runs (each counted once) "
-              f"{_duration(pretrain_seconds(study))}; renders: {rendered} samples, "
+              f"{_duration(pretrain_seconds(study, rows))}; renders: {rendered} samples, "
               f"{_duration(render_time)} of render worker time (the sum of their "
               "per-sample times: with nothing beside them, wall time is that over the "
               "number of workers)."]
@@ -241,15 +279,21 @@ def render_runs(study) -> list[Path]:
     return runs + sorted(pools)
 
 
-def pretrain_seconds(study) -> float:
-    """Training time of this study's finished pretraining jobs, each counted once."""
+def pretrain_seconds(study, rows: list[CellRow] = ()) -> float:
+    """Training time of this study's finished pretraining jobs, each counted once: its done.json,
+    or where the cache does not hold it, the pretrain_seconds of a finished row that starts from
+    it (a row read from a row file)."""
     jobs = {study.planner.pretrain_id(job)
             for job in (study_cells.pretrain_of(cell, study.config) for cell in study.cells) if job}
+    recorded = {row.pretraining: row.info["pretrain_seconds"] for row in rows
+                if row.status == "finished" and row.info.get("pretrain_seconds") is not None}
     total = 0.0
     for job_id in jobs:
         done = study.cache / "pretrain" / job_id / "done.json"
         if done.is_file():
             total += float(_read_json(done).get("seconds") or 0.0)
+        else:
+            total += float(recorded.get(job_id) or 0.0)
     return total
 
 

@@ -1,4 +1,6 @@
-"""One cell and seed as a study's outputs show it (`CellRow`), read from the cell's folder.
+"""One cell and seed as a study's outputs show it (`CellRow`), read from the cell's folder
+(`read_cell_outcome`) or from a line of results.csv and its results_by_group.csv lines
+(`row_from_csv`, `add_group_scores`: what a row file keeps of cells whose folders are gone).
 
 Everything that writes or aggregates the outputs (`results_csv`, `aggregate`, `results_md`,
 `plots`) works on these plain rows, so it is tested with made-up metrics.
@@ -77,3 +79,44 @@ def read_cell_outcome(row: CellRow, folder: Path, study: Path) -> CellRow:
         row.status = "failed"
         row.error = (folder / "error.txt").read_text(encoding="utf-8").splitlines()[0]
     return row
+
+
+INT_INFO = ("train_steps", "test_images")
+"""results.csv's info columns that hold whole numbers (the other timings are seconds)."""
+FLOAT_INFO = ("train_seconds", "pretrain_seconds", "eval_seconds")
+PATH_INFO = ("checkpoint", "config")
+
+
+def _number(text: str, kind):
+    return None if text == "" else kind(text)
+
+
+def row_from_csv(line: dict[str, str], metric_names: list[str]) -> CellRow:
+    """The CellRow a results.csv line (a `csv.DictReader` dict) was written from: its fields,
+    outcome, timings, paths (as stored: relative to the study folder) and metrics, with the values
+    results_csv writes back to the same text. What results.csv does not hold (the pretraining
+    job, `own_run`, the per-test-group scores) is left at its default: the caller knows it from
+    the config (`outputs.cell_rows`) and the results_by_group.csv lines (`add_group_scores`)."""
+    info = {name: _number(line.get(name, ""), int) for name in INT_INFO}
+    info.update({name: _number(line.get(name, ""), float) for name in FLOAT_INFO})
+    info.update({name: line.get(name) or None for name in PATH_INFO})
+    status = line["status"]
+    metrics = ({name: float(line[name]) for name in metric_names if line.get(name, "") != ""}
+               if status == "finished" else {})
+    return CellRow(cell_id=line["cell_id"], group_id=line["group_id"], source=line["source"],
+                   seed=int(line["seed"]), real_fraction=_number(line["real_fraction"], float),
+                   synthetic_size=_number(line["synthetic_size"], int), knob_off=line["knob_off"] or None,
+                   mix_ratio=_number(line["mix_ratio"], float), status=status, error=line["error"],
+                   metrics=metrics, info={key: value for key, value in info.items() if value is not None})
+
+
+def add_group_scores(rows: dict[str, CellRow], lines: list[dict[str, str]], metric_names: list[str]) -> None:
+    """Put the scores of results_by_group.csv lines into the test groups of `rows` (by cell id);
+    lines of cells not in `rows` are left out."""
+    for line in lines:
+        row = rows.get(line["cell_id"])
+        if row is None:
+            continue
+        scores = {name: float(line[name]) for name in metric_names if line.get(name, "") != ""}
+        scores.update(images=int(line["images"]), depth_images=int(line["depth_images"]))
+        row.test_groups[line["test_group"]] = scores

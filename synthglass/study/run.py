@@ -14,6 +14,11 @@ need (the proxy target, the synthetic views; nothing else renders), the cells ru
 and is evaluated; a pretraining trains once for every cell that needs it), and `write_outputs`
 writes the tables and plots (`study.outputs`).
 
+A study can run row by row (`rows`: the rows of its tables, `table_rows`): only those rows'
+cells, their data and their pretrainings, with the same cell ids as a whole run; the outputs
+step writes each row's file (`<out>/rows/`) once its cells are all finished or failed, and
+`rows_from` rebuilds the outputs from such files for cells whose folders are gone.
+
 A rerun skips finished cells (their metrics.json exists), resumes a run that was interrupted
 (its last.pt), and retries failed cells: a training that had not finished starts over, a finished
 one (done.json and train/best.pt) is kept and only what failed after it runs again. A cell that
@@ -40,6 +45,7 @@ from synthglass import atomic
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, differences
 from synthglass.study import cells as study_cells, data as study_data, outputs as study_outputs
+from synthglass.study import table_rows
 from synthglass.study.cells import CellSpec, Planner, PretrainSpec
 from synthglass.study.rows import flat_metrics
 from synthglass.study.stored_paths import relative_path
@@ -83,10 +89,15 @@ class StudyRunner:
     renders, trains and writes nothing."""
 
     def __init__(self, config: AblationConfig, out: Path | str, origin: str, device: str = "auto",
-                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1)):
+                 threads: int | None = None, log=print, shard: tuple[int, int] = (0, 1),
+                 rows: list[str] | None = None, rows_from: Path | str | None = None):
         """`shard` (i, K): run only the cells of shard i of K (cells sharing a pretraining stay
-        together)."""
+        together). `rows`: run only the cells of these rows (`table_rows.select_rows`: names or
+        comma lists; UserError for a name that is not a row), the shard then splits those.
+        `rows_from`: a folder of row files that the outputs step reads for the cells this study
+        folder does not hold finished or failed (`outputs.merge_row_files`)."""
         self.config, self.out, self.origin = config, Path(out), origin
+        self.rows_from = None if rows_from is None else Path(rows_from)
         self.device, self.threads, self.log, self.shard = device, threads, log, shard
         self.cache = Path(config.cache) if config.cache else self.out / "cache"
         self.failed_pretraining: dict[str, str] = {}
@@ -101,13 +112,48 @@ class StudyRunner:
         self.cells = study_cells.expand_cells(config)
         self.ids = {cell: self.planner.cell_id(cell) for cell in self.cells}
         self.groups = {cell: self.planner.group_id(cell) for cell in self.cells}
+        self.rows = table_rows.table_rows(config)
+        self.selected_rows = None if rows is None else table_rows.select_rows(self.rows, rows)
 
     # ------------------------------------------------------------------ running
 
+    def selected_cells(self) -> list[CellSpec]:
+        """The cells of the selected rows (every cell without `rows`), each once, in run order
+        (`cells.run_order`)."""
+        if self.selected_rows is None:
+            cells = self.cells
+        else:
+            chosen = {cell for row in self.selected_rows for cell in row.cells}
+            cells = [cell for cell in self.cells if cell in chosen]
+        return study_cells.run_order(cells, self.config)
+
     def shard_cells(self) -> list[CellSpec]:
-        """The cells this shard runs, in run order (`cells.run_order`)."""
-        return [cell for cell in study_cells.run_order(self.cells, self.config)
-                if self.shard_of(cell) == self.shard[0]]
+        """The cells this shard runs of the selected ones (`selected_cells`), in run order."""
+        return [cell for cell in self.selected_cells() if self.shard_of(cell) == self.shard[0]]
+
+    def row_needs(self, row: table_rows.TableRow) -> tuple[list[str], list[str]]:
+        """What running `row` needs besides the target: its synthetic sets (`pool all-knobs: first
+        1098 renders`: the pool of every knob on or of one knob off, and the first renders of it
+        that its runs read) and the ids of its pretraining jobs."""
+        sets = [f"pool {knob or study_cells.ALL_KNOBS}: first " + ", ".join(map(str, sorted(sizes)))
+                + " renders" for knob, sizes in self.synthetic_needs(list(row.cells)).items()]
+        jobs = {self.planner.pretrain_id(job): None for job in
+                (study_cells.pretrain_of(cell, self.config) for cell in row.cells) if job is not None}
+        return sets, list(jobs)
+
+    def synthetic_needs(self, cells: list[CellSpec]) -> dict[str | None, set[int]]:
+        """Knob switched off (None: the main pool) -> the run lengths of its views that the runs
+        and pretrainings of `cells` read; the main pool first."""
+        sizes: dict[str | None, set[int]] = {}
+        for cell in cells:
+            job = study_cells.pretrain_of(cell, self.config)
+            runs = [self.planner.cell_config(cell)]
+            if job is not None:
+                runs.append(self.planner.pretrain_config(job))
+            for train in filter(None, runs):
+                for knob, n in study_cells.synthetic_sets(train):
+                    sizes.setdefault(knob, set()).add(n)
+        return {knob: sizes[knob] for knob in sorted(sizes, key=lambda knob: (knob is not None, knob or ""))}
 
     def run(self) -> AblationSummary:
         """Render the data of this shard's cells (`prepare_data`), run the cells that are not
@@ -115,6 +161,8 @@ class StudyRunner:
         cells = self.shard_cells()
         total = len(cells)
         shard = f" (shard {self.shard[0]}/{self.shard[1]})" if self.shard[1] > 1 else ""
+        if self.selected_rows is not None:
+            shard += " of the row(s) " + ", ".join(row.name for row in self.selected_rows)
         self.log(f"target: {self.target} ({self.config.target_label}); "
                  f"{total} of {len(self.cells)} cells{shard}")
         self.prepare_data(cells)
@@ -165,17 +213,9 @@ class StudyRunner:
         self.log(f"data: the target and the synthetic sets of {len(cells)} cells "
                  "(what is missing is rendered)")
         study_data.prepare_target(self.config, self.cache, self.origin, self.log)
-        sizes: dict[str | None, set[int]] = {}  # knob switched off -> run lengths of its views
-        for cell in cells:
-            job = study_cells.pretrain_of(cell, self.config)
-            runs = [self.planner.cell_config(cell)]
-            if job is not None:
-                runs.append(self.planner.pretrain_config(job))
-            for train in filter(None, runs):
-                for knob, n in study_cells.synthetic_sets(train):
-                    sizes.setdefault(knob, set()).add(n)
+        sizes = self.synthetic_needs(cells)  # knob switched off -> run lengths of its views
         views = []
-        for knob in sorted(sizes, key=lambda knob: (knob is not None, knob or "")):  # the main pool first
+        for knob in sizes:  # the main pool first
             try:
                 views += self.sets.render_views(knob, sorted(sizes[knob]), self.log)
             except Exception as error:  # as a failing cell: recorded, and the cells without it still run
