@@ -11,6 +11,9 @@
 #   synthglass ablate --config domain_gap_cpu --out ~/synthglass-study/domain_gap_cpu --prepare
 #   synthglass ablate --config domain_gap_cpu --out ~/synthglass-study/domain_gap_cpu
 # (--prepare only renders the proxy target and the pools; README "The CPU-scale study".)
+# On machines that may be replaced without warning, run it row by row, committing each
+# finished row's results (docs/ablations.md, "Rows as units"):
+#   scripts/study_rows.sh domain_gap_cpu ~/synthglass-study/domain_gap_cpu docs/study/cpu
 description: CPU-scale domain-gap study on a proxy target domain (small-cnn from scratch, renders 224x182, training 112x84)
 real:
   root: null              # built in <out>/cache/proxy_target-<hash>/gs3d
