@@ -996,18 +996,18 @@ def test_report_only_rewrites_the_outputs(smoke, capsys):
 
 # ----------------------------------------------------------------------------- rows as units
 
-SMOKE_ROWS = ["sources/real_only-f0.5", "sources/real_only-f1", "sources/pretrain_finetune-n6-f0.5",
-              "sources/pretrain_finetune-n6-f1", "sources/baselines"]
+SMOKE_ROWS = ["sources/baselines", "sources/real_only-f0.5", "sources/real_only-f1",
+              "sources/pretrain_finetune-n6-f0.5", "sources/pretrain_finetune-n6-f1"]
 
 
 def test_list_rows_names_each_row_its_cells_and_what_it_needs(capsys):
     assert main(["ablate", "--config", str(SMOKE), "--list-rows"]) == 0
     lines = [line.split("\t") for line in capsys.readouterr().out.splitlines()]
     assert [line[0] for line in lines] == SMOKE_ROWS
-    assert [line[1] for line in lines] == ["1 cell(s)"] * 4 + ["the baselines"]
-    assert lines[0][2] == "needs: target" and lines[4][2] == "needs: target"
+    assert [line[1] for line in lines] == ["the baselines"] + ["1 cell(s)"] * 4
+    assert lines[0][2] == "needs: target" and lines[1][2] == "needs: target"
     assert re.fullmatch(r"needs: target; pool all-knobs: first 9 renders; pretraining pretrain-n6-s0-\w{8}",
-                        lines[2][2])
+                        lines[3][2])
     # Every table of the CPU study; the names follow the config, not the seeds.
     config = load_config(CPU)
     rows = table_rows.table_rows(config)

@@ -62,15 +62,14 @@ def row_label(table: str, cell: CellSpec) -> str:
 
 
 def table_rows(config: AblationConfig) -> dict[str, TableRow]:
-    """Every row of the study's tables by name, in table order (sources with the baselines row
-    last, scale, knobs)."""
-    rows: dict[str, TableRow] = {}
+    """Every row of the study's tables by name, in table order (sources, scale, knobs), the
+    baselines row first: it needs the target alone, so that a study run row by row has them in
+    its tables from its first row on."""
+    rows: dict[str, TableRow] = {BASELINES_ROW: TableRow(BASELINES_ROW, "sources", ())}
     for table, cell_lists in table_cells(config).items():
         for cells in cell_lists:
             name = f"{table}/{row_label(table, cells[0])}"
             rows.setdefault(name, TableRow(name, table, tuple(cells)))
-        if table == "sources":
-            rows[BASELINES_ROW] = TableRow(BASELINES_ROW, "sources", ())
     return rows
 
 
