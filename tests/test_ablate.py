@@ -26,13 +26,13 @@ from synthglass.errors import UserError
 from synthglass.formats import gs3d, native
 from synthglass.formats.splits import index_split
 from synthglass.study import cells as study_cells
-from synthglass.study import data as study_data
+from synthglass.study import renders as study_renders
 from synthglass.study import aggregate, results_csv, results_md, table_rows
 from synthglass.study import plots as study_plots
 from synthglass.study import run as study_run
 from synthglass.study.rows import CellRow
-from synthglass.study.sources import BASELINE_TITLES, SOURCES
-from synthglass.study.sources import title as source_title
+from synthglass.study.recipes import BASELINE_TITLES, RECIPES
+from synthglass.study.recipes import title as source_title
 from synthglass.study.study_config import PROXY_LABEL, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,7 +97,7 @@ def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):
 
 
 def full_planner(config):
-    sets = study_data.SyntheticSets(config, Path("/nonexistent-cache"))
+    sets = study_renders.SyntheticSets(config, Path("/nonexistent-cache"))
     return study_cells.Planner(config, "test", {"root": config.real.root}, sets.identity)
 
 
@@ -173,7 +173,7 @@ def test_the_cpu_study_restricted_to_real_only_keeps_its_cell_ids():
     """README: the real_only cells train beside --prepare under a restricted matrix."""
     def ids(overrides):
         config = load_config(CPU, overrides)
-        sets = study_data.SyntheticSets(config, Path("/nonexistent-cache"))
+        sets = study_renders.SyntheticSets(config, Path("/nonexistent-cache"))
         planner = study_cells.Planner(config, "test", {"proxy_target": "p"}, sets.identity)
         return {cell: planner.cell_id(cell) for cell in study_cells.expand_cells(config)}
 
@@ -229,13 +229,13 @@ def test_render_section_carries_every_render_setting_into_the_pool_identity():
 
 def test_pools_and_proxy_draw_disjoint_mix_members():
     config = load_config(CPU)
-    pool = study_data.family_data(config.synthetic.family, members=config.synthetic.members)
-    proxy = study_data.family_data(config.proxy_target.family, config.proxy_target.changes,
+    pool = study_renders.family_data(config.synthetic.family, members=config.synthetic.members)
+    proxy = study_renders.family_data(config.proxy_target.family, config.proxy_target.changes,
                                    members=config.proxy_target.members)
     pool_files = {member["file"] for member in pool["mix"]}
     proxy_files = {member["file"] for member in proxy["mix"]}
     assert len(pool_files) == 7 and len(proxy_files) == 3 and not pool_files & proxy_files
-    everything = study_data.family_data("mix")
+    everything = study_renders.family_data("mix")
     weights = {member["file"]: member["weight"] for member in everything["mix"]}
     assert all(member["weight"] == weights[member["file"]] for member in pool["mix"] + proxy["mix"])
     # The proxy's changes reach each member that reads the section.
@@ -243,35 +243,35 @@ def test_pools_and_proxy_draw_disjoint_mix_members():
     assert all(member["config"]["lighting"]["mode"] != {"day": 0.3, "overcast": 0.2, "night": 0.5}
                for member in pool["mix"])
     with pytest.raises(UserError, match="nope is no member of mix"):
-        study_data.family_data("mix", members=["default", "nope"])
+        study_renders.family_data("mix", members=["default", "nope"])
     with pytest.raises(UserError, match="no mix"):
-        study_data.family_data("default", members=["default"])
+        study_renders.family_data("default", members=["default"])
     with pytest.raises(UserError, match="empty"):
-        study_data.family_data("mix", members=[])
+        study_renders.family_data("mix", members=[])
 
 
 def test_each_source_decides_its_cells_configs_and_title(tmp_path):
     bad = tmp_path / "study.yaml"
     bad.write_text(yaml.safe_dump({"matrix": {"sources": ["real_first"]}}))
-    with pytest.raises(UserError, match=re.escape(f"allowed {list(SOURCES)}")):
+    with pytest.raises(UserError, match=re.escape(f"allowed {list(RECIPES)}")):
         load_config(bad)
     config = load_config(FULL)
     planner = full_planner(config)
     cells = study_cells.expand_cells(config)
-    assert {cell.source for cell in cells} == set(SOURCES)
+    assert {cell.source for cell in cells} == set(RECIPES)
     for cell in cells:
-        kind = SOURCES[cell.source]
+        kind = RECIPES[cell.source]
         assert (cell.real_fraction is not None) == kind.uses_real, cell
         assert (cell.synthetic_size is not None) == kind.uses_synthetic, cell
         assert (study_cells.pretrain_of(cell, config) is not None) == kind.pretrains, cell
         assert planner.cell_config(cell) == kind.train_config(planner, cell)
     assert planner.cell_config(study_cells.CellSpec("synthetic_only", seed=0, synthetic_size=10)) is None
-    assert source_title("mixed") == SOURCES["mixed"].title and source_title("other") == "other"
+    assert source_title("mixed") == RECIPES["mixed"].title and source_title("other") == "other"
 
 
 def test_renders_for_training_counts_the_split():
     for size, val_fraction in ((1, 0.1), (6, 0.25), (40, 0.1), (7, 0.0)):
-        n = study_data.renders_for_training(size, val_fraction)
+        n = study_renders.renders_for_training(size, val_fraction)
         splits = [index_split(i, 0.0, val_fraction) for i in range(n)]
         assert splits.count("train") >= size
         assert splits[:-1].count("train") < size or (val_fraction > 0 and "val" not in splits[:-1])
@@ -750,7 +750,7 @@ def test_smoke_cells_share_the_test_split_and_one_pretraining(smoke):
     out, config, _ = smoke
     target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
     test_frames = len(gs3d.list_frames(target, "test"))
-    assert test_frames >= 2 and (target / study_data.PROXY_RECORD).is_file()
+    assert test_frames >= 2 and (target / study_renders.PROXY_RECORD).is_file()
     jobs = set()
     for folder in (out / "cells").iterdir():
         record = read_json(folder / "metrics.json")
@@ -781,7 +781,7 @@ def test_smoke_real_fraction_subsets_whole_sequences(smoke):
 def test_smoke_proxy_sequences_are_the_exports_runs_of_frames(smoke):
     out, config, _ = smoke
     target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
-    record = read_json(target / study_data.PROXY_RECORD)
+    record = read_json(target / study_renders.PROXY_RECORD)
     n = config.proxy_target.frames_per_sequence
     layout = {split: [name for name, _ in gs3d.list_frames(target, split)] for split in gs3d.SPLITS}
     assert record["frames"] == layout

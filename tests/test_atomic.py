@@ -43,7 +43,7 @@ def test_the_temporary_is_a_hidden_sibling_named_for_the_process(tmp_path):
 PACKAGE = Path(__file__).resolve().parents[1] / "synthglass"
 # Modules that rename whole folders into place (a sample folder, a GS3D frame, a pool view, a
 # proxy root, a copied training run): a folder is not a file that atomic.py writes.
-FOLDER_RENAMES = {"formats/native.py", "formats/export_gs3d.py", "study/data.py", "study/run.py"}
+FOLDER_RENAMES = {"formats/native.py", "formats/export_gs3d.py", "study/renders.py", "study/run.py"}
 
 
 def test_every_file_the_package_replaces_goes_through_atomic():

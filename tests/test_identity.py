@@ -14,7 +14,7 @@ from synthglass.engine.train_config import TrainConfig, config_to_dict, load_con
 from synthglass.errors import UserError
 from synthglass.family_config import family_with_changes, load_family
 from synthglass.job import run as render_job
-from synthglass.study import cells as study_cells, data as study_data
+from synthglass.study import cells as study_cells, renders as study_renders
 from synthglass.study.study_config import load_config as load_study
 
 
@@ -37,8 +37,8 @@ def test_study_cell_ids_are_pinned():
     mechanism's unification kept them; recording the label rule and image method in every render
     identity changed them on purpose: pools of older renders are not reused)."""
     config = load_study("domain_gap_smoke")
-    sets = study_data.SyntheticSets(config, Path("/unused/cache"))
-    proxy = identity.config_digest(study_data.proxy_identity(config), 8)
+    sets = study_renders.SyntheticSets(config, Path("/unused/cache"))
+    proxy = identity.config_digest(study_renders.proxy_identity(config), 8)
     planner = study_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
     cells = study_cells.expand_cells(config)
     assert proxy == "0b866160" and sets.pool_folder(None).name == "default-94ce3a0e"

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from synthglass.errors import UserError
 from synthglass.job.run import Shard
-from synthglass.study.data import RenderFailed
+from synthglass.study.renders import RenderFailed
 from synthglass.study.study_config import documented_config, load_config
 
 NAME = "ablate"

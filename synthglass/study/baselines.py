@@ -20,9 +20,9 @@ from torch import nn
 from synthglass import atomic
 from synthglass.engine import distributed
 from synthglass.identity import config_digest
-from synthglass.study.sources import BASELINE_TITLES
+from synthglass.study.recipes import BASELINE_TITLES
 
-UNTRAINED, BACKGROUND, GLASS, MEDIAN_DEPTH = BASELINE_TITLES  # names and titles: study.sources
+UNTRAINED, BACKGROUND, GLASS, MEDIAN_DEPTH = BASELINE_TITLES  # names and titles: study.recipes
 RECORD_FORMAT = "synthglass-study-baselines/1"
 _LOGIT = 30.0  # sigmoid(30) = 1 - 1e-13: a certain prediction
 

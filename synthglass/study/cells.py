@@ -17,8 +17,8 @@ from pathlib import Path
 from synthglass.engine import train_config
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, result_identity
-from synthglass.study.data import renders_for_training
-from synthglass.study.sources import SOURCES, CellSource
+from synthglass.study.renders import renders_for_training
+from synthglass.study.recipes import RECIPES, Recipe
 from synthglass.study.study_config import AblationConfig, knob_list
 
 REAL_NAME = "real"
@@ -40,9 +40,9 @@ class CellSpec:
     mix_ratio: float | None = None
 
     @property
-    def kind(self) -> CellSource:
-        """How the cell trains (`sources.SOURCES`)."""
-        return SOURCES[self.source]
+    def recipe(self) -> Recipe:
+        """How the cell trains (`recipes.RECIPES`)."""
+        return RECIPES[self.source]
 
     def label(self) -> str:
         """Readable name: `pretrain_finetune-n2000-f0.25-s0`, `synthetic_only-n2000-no_camera-s0`."""
@@ -83,12 +83,12 @@ def table_cells(config: AblationConfig) -> dict[str, list[list[CellSpec]]]:
 
     def row(source: str, fraction: float | None, synthetic_size: int | None,
             knob: str | None = None) -> list[CellSpec]:
-        fields = SOURCES[source].cell_fields(matrix, fraction, synthetic_size, knob)
+        fields = RECIPES[source].cell_fields(matrix, fraction, synthetic_size, knob)
         return [CellSpec(source=source, seed=seed, **fields) for seed in matrix.seeds]
 
     tables: dict[str, list[list[CellSpec]]] = {"sources": [], "scale": [], "knobs": []}
     for source in matrix.sources:
-        if not SOURCES[source].uses_real:  # no real-data budget: one row
+        if not RECIPES[source].uses_real:  # no real-data budget: one row
             tables["sources"].append(row(source, None, size))
         else:
             tables["sources"] += [row(source, fraction, size) for fraction in matrix.real_fractions]
@@ -125,7 +125,7 @@ def pretrain_of(cell: CellSpec, config: AblationConfig) -> PretrainSpec | None:
     """The pretraining job `cell` starts from (or, for synthetic_only, is); None without one. With
     `matrix.share_pretraining`, every seed of a cell outside the main pool (another synthetic size,
     a knob switched off) starts from the pretraining of the first seed."""
-    if not cell.kind.pretrains:
+    if not cell.recipe.pretrains:
         return None
     seed = cell.seed
     if config.matrix.share_pretraining and (cell.synthetic_size != config.synthetic_size
@@ -160,11 +160,13 @@ class Planner:
         validation fraction."""
         return renders_for_training(size, float(base["data"]["val_fraction"]))
 
-    def synthetic_source(self, knob: str | None, n: int, weight: float) -> dict:
+    def synthetic_dataset(self, knob: str | None, n: int, weight: float) -> dict:
+        """The `data.sources` entry of a training config for the first n renders of a pool."""
         return {"kind": "native", "root": synthetic_placeholder(knob, n), "weight": weight,
                 "name": SYNTHETIC_NAME, "make": None, "depth_from_planes": None}
 
-    def real_source(self, weight: float) -> dict:
+    def real_dataset(self, weight: float) -> dict:
+        """The `data.sources` entry of a training config for the target's training split."""
         return {"kind": "gs3d", "root": TARGET_PLACEHOLDER, "weight": weight, "name": REAL_NAME, "make": None,
                 "depth_from_planes": None}
 
@@ -173,7 +175,7 @@ class Planner:
     def pretrain_config(self, job: PretrainSpec) -> dict:
         data = copy.deepcopy(self.pretrain_base)
         n = self.synthetic_runs(job.synthetic_size, data)
-        data["data"]["sources"] = [self.synthetic_source(job.knob, n, 1.0)]
+        data["data"]["sources"] = [self.synthetic_dataset(job.knob, n, 1.0)]
         data["data"]["native_test_fraction"] = 0.0  # cells are tested on the target, never on renders
         data["data"]["max_samples"] = None
         data["train"]["seed"] = job.seed
@@ -181,7 +183,7 @@ class Planner:
 
     def cell_config(self, cell: CellSpec) -> dict | None:
         """The cell's own training run (None when its pretraining is the run)."""
-        return cell.kind.train_config(self, cell)
+        return cell.recipe.train_config(self, cell)
 
     def finetune_config(self, cell: CellSpec, sources: list[dict], pretrained: bool = False) -> dict:
         """The fine-tuning base on `sources` at the cell's real fraction and seed; with

@@ -15,14 +15,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from synthglass.study import cells as study_cells, data as study_data, table_rows
+from synthglass.study import cells as study_cells, renders as study_renders, table_rows
 from synthglass.study.aggregate import Group, group_rows, sheet_test_groups
 from synthglass.study.plots import (plot_knobs, plot_learning_curves, plot_real_fraction, plot_synthetic_size,
                                     validation_curve)
 from synthglass.study.results_csv import write_csv, write_group_csv
 from synthglass.study.results_md import ReportTables, render_markdown, write_markdown
 from synthglass.study.rows import CellRow, read_cell_outcome
-from synthglass.study.sources import BASELINE_PREFIX
+from synthglass.study.recipes import BASELINE_PREFIX
 from synthglass.study.stored_paths import relative_path, study_path
 
 PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot_synthetic_size.png",
@@ -92,8 +92,6 @@ def merge_row_files(study, rows: list[CellRow], baselines: list[CellRow],
     per-test-group scores) taken from the row files of `study.rows_from` when they hold it, and
     the baselines from there when the study folder has none; a cell finished or failed in the
     study folder keeps its own. Returns (rows, baselines, how many cells came from files)."""
-    from synthglass.study.sources import BASELINE_PREFIX
-
     found = table_rows.read_row_files(Path(study.rows_from), study.rows, metric_names)
     merged, from_files = [], 0
     for row in rows:
@@ -257,7 +255,7 @@ def notes(study, rows: list[CellRow]) -> list[str]:
     if pending:
         lines += [f"{len(pending)} cell(s) have not run yet.", ""]
     seconds = sum(row.info.get(key) or 0.0 for row in rows for key in ("train_seconds", "eval_seconds"))
-    rendered, render_time = study_data.render_seconds(render_runs(study))
+    rendered, render_time = study_renders.render_seconds(render_runs(study))
     lines += [f"Cells: {len(rows) - len(failed) - len(pending)} finished, {len(failed)} failed, "
               f"{len(pending)} pending. Measured time: training and evaluation of the cells "
               f"{_duration(seconds)}, pretraining runs (each counted once) "
@@ -273,7 +271,7 @@ def render_runs(study) -> list[Path]:
     cells train on."""
     runs = []
     if study.config.is_proxy and study.config.proxy_target is not None:
-        runs.append(study_data.proxy_render_folder(study_data.proxy_identity(study.config), study.cache))
+        runs.append(study_renders.proxy_render_folder(study_renders.proxy_identity(study.config), study.cache))
     pools = {study.sets.pool_folder(cell.knob) / "pool" for cell in study.cells
              if cell.synthetic_size is not None}
     return runs + sorted(pools)

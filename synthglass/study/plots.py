@@ -10,8 +10,8 @@ from pathlib import Path
 
 from synthglass.engine.metrics import by_name
 from synthglass.study.aggregate import Group, contribution
-from synthglass.study.sources import BASELINE_PREFIX
-from synthglass.study.sources import title as source_title
+from synthglass.study.recipes import BASELINE_PREFIX
+from synthglass.study.recipes import title as source_title
 
 
 def _pyplot():

@@ -12,7 +12,7 @@ from synthglass import atomic
 from synthglass.engine.metrics import by_name
 from synthglass.study.aggregate import (Group, contribution, contribution_spread_over, hardest_test_groups,
                                         images_of, mean_and_spread, pooled, spread_over)
-from synthglass.study.sources import title as source_title
+from synthglass.study.recipes import title as source_title
 
 SPREAD_COLUMN = "± over"
 """The column that says, per row, what its ± spans (`aggregate.spread_over`)."""

@@ -6,7 +6,7 @@ the same test split of the target domain, and the tables and plots that compare 
 `metrics.json`: written atomically when the cell is finished; `error.txt` when it failed),
 `results.csv`, `results.md` and the plots (`plot_real_fraction.png`, `plot_synthetic_size.png`,
 `plot_knobs.png`). Renders, exports and pretraining runs live in the cache folder
-(`study.data`, `<cache>/pretrain/<job id>/`) and are shared between cells. Paths in
+(`study.renders`, `<cache>/pretrain/<job id>/`) and are shared between cells. Paths in
 results.csv and metrics.json are relative to `<out>` (`study.stored_paths`).
 
 `StudyRunner.run` takes three steps in order: `prepare_data` renders what this shard's cells
@@ -46,7 +46,7 @@ from synthglass.engine import evaluate
 from synthglass.engine.train import train as train_run
 from synthglass.errors import UserError
 from synthglass.identity import config_digest, differences
-from synthglass.study import cells as study_cells, data as study_data, outputs as study_outputs
+from synthglass.study import cells as study_cells, renders as study_renders, outputs as study_outputs
 from synthglass.study import table_rows
 from synthglass.study.cells import CellSpec, Planner, PretrainSpec
 from synthglass.study.rows import flat_metrics
@@ -105,9 +105,9 @@ class StudyRunner:
         self.failed_pretraining: dict[str, str] = {}
         self.render_failures: dict[Path, str] = {}
         """View folder -> why its render failed (`prepare_data`): the cells that read it fail."""
-        self.target = study_data.target_folder(config, self.cache, origin)  # a path: prepare_data makes it
-        self.sets = study_data.SyntheticSets(config, self.cache)
-        target_identity = ({"proxy_target": config_digest(study_data.proxy_identity(config), 8)}
+        self.target = study_renders.target_folder(config, self.cache, origin)  # a path: prepare_data makes it
+        self.sets = study_renders.SyntheticSets(config, self.cache)
+        target_identity = ({"proxy_target": config_digest(study_renders.proxy_identity(config), 8)}
                            if config.proxy_target is not None else {"root": config.real.root})
         self.planner = Planner(config, origin, target_identity, self.sets.identity)
         self.tables = study_cells.table_cells(config)
@@ -214,7 +214,7 @@ class StudyRunner:
         cells = self.cells if cells is None else cells
         self.log(f"data: the target and the synthetic sets of {len(cells)} cells "
                  "(what is missing is rendered)")
-        study_data.prepare_target(self.config, self.cache, self.origin, self.log)
+        study_renders.prepare_target(self.config, self.cache, self.origin, self.log)
         sizes = self.synthetic_needs(cells)  # knob switched off -> run lengths of its views
         views = []
         for knob in sizes:  # the main pool first
@@ -231,7 +231,7 @@ class StudyRunner:
         """The folder of a synthetic set for `resolve_roots`; RenderFailed when its render failed."""
         folder = self.sets.view_folder(knob, n)
         if folder in self.render_failures:
-            raise study_data.RenderFailed(f"the synthetic set {folder} was not rendered: "
+            raise study_renders.RenderFailed(f"the synthetic set {folder} was not rendered: "
                                           f"{self.render_failures[folder]}")
         return folder
 

@@ -23,12 +23,12 @@ from synthglass.errors import UserError
 from synthglass.job.worker import RenderSettings
 from synthglass.labels.compute import LABEL_RULE
 from synthglass.render.scene_spec import IMAGE_METHOD
-from synthglass.study.sources import SOURCES, SYNTHETIC_SOURCES
+from synthglass.study.recipes import RECIPES, SYNTHETIC_RECIPES
 from synthglass.typed_config import bounds_of, section, setting
 
-Source = Literal[tuple(SOURCES)]
-"""A way to train a cell (`sources.SOURCES`)."""
-SyntheticSource = Literal[SYNTHETIC_SOURCES]
+Source = Literal[tuple(RECIPES)]
+"""A way to train a cell (`recipes.RECIPES`)."""
+SyntheticSource = Literal[SYNTHETIC_RECIPES]
 """A way to train a cell that uses renders."""
 
 PROXY_LABEL = "proxy target domain, not real data"
@@ -143,7 +143,7 @@ class MatrixSection:
     """Which cells the study runs (rows of its tables)."""
 
     sources: list[Source] = setting(
-        list(SOURCES),
+        list(RECIPES),
         "Source rows (each at every real fraction, synthetic_only once).")
     real_fractions: list[float] = setting(
         [0.1, 0.25, 0.5, 1.0],
@@ -195,7 +195,7 @@ class MatrixSection:
             if len(set(values)) != len(values):
                 raise ValueError(f"{name} = {values}: has repeated entries")
         if not self.sources:
-            raise ValueError("sources is empty: name at least one of " + ", ".join(SOURCES))
+            raise ValueError("sources is empty: name at least one of " + ", ".join(RECIPES))
         if not self.seeds:
             raise ValueError("seeds is empty: name at least one training seed")
 
@@ -303,7 +303,7 @@ def _check(config: AblationConfig, origin: str) -> None:
     """Checks across sections; UserError naming the file and the key."""
     from synthglass.engine import evaluate  # deferred: loads torch and timm
 
-    needs_synthetic = (any(SOURCES[s].uses_synthetic for s in config.matrix.sources) or config.matrix.knobs
+    needs_synthetic = (any(RECIPES[s].uses_synthetic for s in config.matrix.sources) or config.matrix.knobs
                        or config.matrix.synthetic_sizes)
     if needs_synthetic and config.synthetic_size is None:
         raise UserError(f"{origin}: synthetic.size is null and matrix.synthetic_sizes is empty: give the "

@@ -1,11 +1,16 @@
-"""The ways a study trains a cell ("sources"), one class each, registered by name in `SOURCES`.
+"""The training recipes of a study's cells, one class each, registered by name in `RECIPES`.
 
-A source says what it is called (its name in `matrix.sources` and in cell ids, its title in
-results.md and the plots), which matrix coordinates it takes (a real fraction, a synthetic set),
-whether it pretrains on the renders (a shared pretraining job that the cell evaluates, or
-fine-tunes from when it also has a run of its own) and how its own training config is made from
-the study's fine-tuning base. A new way to train is one class here, added to `SOURCES`, plus the
-YAML that names it and its tests.
+A recipe says what it is called (its name in `matrix.sources`, in a cell's `source` and in cell
+ids, its title in results.md and the plots), which matrix coordinates it takes (a real fraction,
+a synthetic set), whether it pretrains on the renders (a shared pretraining job that the cell
+evaluates, or fine-tunes from when it also has a run of its own) and how its own training config
+is made from the study's fine-tuning base. A new way to train is one class here, added to
+`RECIPES`, plus the YAML that names it and its tests.
+
+Study files and results call a recipe a "source" (`matrix.sources`, the `source` column, the
+sources table): those names stay, so that study files, cell ids and results written before stay
+valid. In a training config, `data.sources` are datasets (`cells.Planner.real_dataset`,
+`synthetic_dataset`).
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 
-class CellSource:
+class Recipe:
     """One way to train a cell; subclasses set the class attributes and `train_config`."""
 
     name: ClassVar[str]
@@ -40,7 +45,7 @@ class CellSource:
         raise NotImplementedError
 
 
-class RealOnly(CellSource):
+class RealOnly(Recipe):
     """The base config on the real training split only."""
 
     name = "real_only"
@@ -48,10 +53,10 @@ class RealOnly(CellSource):
     uses_real, uses_synthetic = True, False
 
     def train_config(self, planner, cell) -> dict:
-        return planner.finetune_config(cell, [planner.real_source(1.0)])
+        return planner.finetune_config(cell, [planner.real_dataset(1.0)])
 
 
-class SyntheticOnly(CellSource):
+class SyntheticOnly(Recipe):
     """The pretraining on renders itself, evaluated zero-shot on the target."""
 
     name = "synthetic_only"
@@ -62,7 +67,7 @@ class SyntheticOnly(CellSource):
         return None
 
 
-class PretrainFinetune(CellSource):
+class PretrainFinetune(Recipe):
     """Pretraining on renders, then fine-tuning from its best.pt on the real training split."""
 
     name = "pretrain_finetune"
@@ -70,10 +75,10 @@ class PretrainFinetune(CellSource):
     uses_real, uses_synthetic, pretrains = True, True, True
 
     def train_config(self, planner, cell) -> dict:
-        return planner.finetune_config(cell, [planner.real_source(1.0)], pretrained=True)
+        return planner.finetune_config(cell, [planner.real_dataset(1.0)], pretrained=True)
 
 
-class Mixed(CellSource):
+class Mixed(Recipe):
     """Renders and real data in one mixture, weights `matrix.mix_ratio` and 1 - mix_ratio."""
 
     name = "mixed"
@@ -86,8 +91,8 @@ class Mixed(CellSource):
 
     def train_config(self, planner, cell) -> dict:
         n = planner.synthetic_runs(cell.synthetic_size, planner.finetune_base)
-        real = planner.real_source(1.0 - cell.mix_ratio)
-        data = planner.finetune_config(cell, [planner.synthetic_source(cell.knob, n, cell.mix_ratio), real])
+        real = planner.real_dataset(1.0 - cell.mix_ratio)
+        data = planner.finetune_config(cell, [planner.synthetic_dataset(cell.knob, n, cell.mix_ratio), real])
         data["data"]["native_test_fraction"] = 0.0
         # Select and schedule on the target's validation split, not on the renders'.
         for section, key in (("train", "select_metric"), ("scheduler", "monitor")):
@@ -97,11 +102,11 @@ class Mixed(CellSource):
         return data
 
 
-SOURCES: dict[str, CellSource] = {source.name: source
-                                  for source in (RealOnly(), SyntheticOnly(), PretrainFinetune(), Mixed())}
-"""Every source by name, in the order of the default matrix and of the config's allowed values."""
-SYNTHETIC_SOURCES = tuple(name for name, source in SOURCES.items() if source.uses_synthetic)
-"""The sources the synthetic scale and leave-one-out rows can use."""
+RECIPES: dict[str, Recipe] = {recipe.name: recipe
+                              for recipe in (RealOnly(), SyntheticOnly(), PretrainFinetune(), Mixed())}
+"""Every recipe by name, in the order of the default matrix and of the config's allowed values."""
+SYNTHETIC_RECIPES = tuple(name for name, recipe in RECIPES.items() if recipe.uses_synthetic)
+"""The recipes the synthetic scale and leave-one-out rows can use."""
 
 
 BASELINE_PREFIX = "baseline:"
@@ -117,8 +122,8 @@ BASELINE_TITLES = {
 
 def title(name: str) -> str:
     """The source's title in results.md and the plots (a name not registered shows as itself)."""
-    if name in SOURCES:
-        return SOURCES[name].title
+    if name in RECIPES:
+        return RECIPES[name].title
     if name.startswith(BASELINE_PREFIX):
         return BASELINE_TITLES.get(name[len(BASELINE_PREFIX):], name)
     return name
