@@ -15,7 +15,8 @@ training results are set from this spread, over several render seeds and both va
   (Open Image Denoise's output also differs between CPUs);
 - `learning`: tests/test_engine_train.py's learning check: render 8 samples at 84x70, train the
   tiny model from scratch on the training split for a fixed number of steps, and take the
-  segmentation IoU on those same images (the model must fit what it was shown).
+  segmentation IoU and the glass depth of its planes (δ1, Abs. Rel.) on those same images, and how
+  far its plane loss fell (the model must fit what it was shown).
 
 Each (variant, seed) runs in its own process (a Mitsuba variant is process-global). Prints one
 markdown table: per quantity, the threshold the test uses, min and max per variant, the spread
@@ -58,9 +59,9 @@ DENOISE_THRESHOLDS = {
     "denoise: neighbour difference after / before": ("<", 1.0),
 }
 LEARNING_THRESHOLDS = {"IoU on the training renders": (">=", 0.5),
-                       "glass-depth δ1 on the training renders": (">=", 0.0),
-                       "glass-depth Abs. Rel. on the training renders": ("<=", 1.0),
-                       "plane loss, last 10 steps / first 10": ("<=", 1.0)}
+                       "glass-depth δ1 on the training renders": (">=", 0.2),
+                       "glass-depth Abs. Rel. on the training renders": ("<=", 0.6),
+                       "plane loss, last 10 steps / first 10": ("<=", 0.65)}
 
 
 def render_quantities(variant: str, seed: int) -> dict[str, float]:
@@ -119,7 +120,7 @@ def denoise_quantities(variant: str, seed: int) -> dict[str, float]:
 
 
 def learning_quantities(variant: str, seed: int, steps: int, render_args: list[str]) -> dict[str, float]:
-    """Render 8 samples with this variant and seed, fit the tiny model, IoU on its training split."""
+    """Render 8 samples with this variant and seed, fit the tiny model; its scores on its training split."""
     work = Path(tempfile.mkdtemp(prefix="margins-"))
     data = work / "data"
     render = [sys.executable, "-m", "synthglass", "render", "--n", "8", "--width", "84", "--height", "70",

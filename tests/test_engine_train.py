@@ -459,12 +459,19 @@ def test_the_tiny_model_fits_a_few_renders(rendered, tmp_path):
     Over 6 render seeds and both Mitsuba variants (whose RGB differ the way two CPUs' do) the IoU
     measured 0.844-0.954 (`python benchmarks/test_margins.py learning`, BENCHMARKS.md, Test
     margins): 0.5 lies 3.1 spreads below the lowest, and above the 0.35 that predicting glass
-    everywhere scores on these training images."""
+    everywhere scores on these training images.
+
+    Planes and depth are checked the same way (10 runs on 2026-12-22, 5 render seeds under each
+    variant): the glass depth of the predicted planes measured δ1 0.80-0.99 and Abs. Rel.
+    0.040-0.177, and the plane loss of the last 10 steps was 0.065-0.21 of the first 10's; the
+    bounds 0.2, 0.6 and 0.65 lie 3.0-3.1 spreads beyond the worst value measured."""
     fit = fit_few_renders(rendered, tmp_path / "fit")
     rows = read_csv(tmp_path / "fit" / "train.csv")
     assert len(rows) == FIT_STEPS
     assert float(rows[-1]["loss_seg"]) < float(rows[0]["loss_seg"])
     assert fit["iou"] >= 0.5
+    assert fit["plane_loss_ratio"] <= 0.65
+    assert fit["delta1"] >= 0.2 and fit["abs_rel"] <= 0.6
 
 
 @pytest.mark.filterwarnings("ignore:epoch")
