@@ -4,8 +4,8 @@
                                   [--spp 16] [--rr-depths 5,3,2] [--reference-spp 256]
                                   [--cache DIR]
 
-`volpath` starts Russian roulette at depth `rr_depth` (Mitsuba's default 5; synthglass passes
-none, so 5). Most of the families' paths end at depth 5-8 and a packet of the vectorised kernel
+`volpath` starts Russian roulette at depth `rr_depth` (Mitsuba's default 5, the default of
+`synthglass render --rr-depth`). Most of the families' paths end at depth 5-8 and a packet of the vectorised kernel
 runs to its longest path (BENCHMARKS.md, "Inside the path tracer"), so an earlier start could
 shorten the kernel; it also adds noise, which the denoiser may or may not take out. For the first
 `--scenes` samples of the family (the render job's scenes and render seeds)
@@ -15,9 +15,7 @@ guides, Open Image Denoise) through a template warmed on those scenes, and print
 on average the path tracer's seconds, the process's CPU seconds of the render and the PSNR of
 the denoised 8-bit image against the reference over the whole image and inside glass.
 
-Each `rr_depth` runs in its own process (a template is built for one integrator). This script
-only measures: the renderer's integrator is given the setting here, by wrapping
-`render.scene_spec.scene_spec` in the child process.
+Each `rr_depth` runs in its own process (a template is built for one integrator).
 """
 
 from __future__ import annotations
@@ -46,21 +44,14 @@ def child(args) -> dict:
     from synthglass import family_config
     from synthglass.job.worker import RenderWorker
     from synthglass.labels.compute import compute_labels
-    from synthglass.render import mitsuba as render_mitsuba, scene_spec as spec_module
+    from synthglass.render import ROULETTE_DEPTH, mitsuba as render_mitsuba
     from synthglass.render.denoise import denoise_hdr
     from synthglass.render.tonemap import tonemap_srgb8
     from synthglass.resources import scene_file
     from synthglass.scene import build_scene
     from synthglass.seeds import render_seed, scene_rng
 
-    original = spec_module.scene_spec
-    if args.one is not None:
-        def with_roulette(*a, **k):
-            spec = original(*a, **k)
-            spec.integrator["rr_depth"] = int(args.one)
-            return spec
-        spec_module.scene_spec = with_roulette
-        render_mitsuba.scene_spec = with_roulette  # the name render_scene calls
+    rr_depth = ROULETTE_DEPTH if args.one is None else args.one
     worker = RenderWorker(str(scene_file(args.family)), None, None)
     template = worker.template
     loaded = family_config.load_family(scene_file(args.family))
@@ -77,10 +68,10 @@ def child(args) -> dict:
                     np.save(path.with_suffix(".tmp.npy"), linear)
                     os.replace(path.with_suffix(".tmp.npy"), path)
         return {}
-    render_mitsuba.reserve_scenes(template, [c[1] for c in cases], w, h, args.spp, args.max_depth)
+    render_mitsuba.reserve_scenes(template, [c[1] for c in cases], w, h, args.spp, args.max_depth, rr_depth)
     for seed in (1, 2):  # untimed: compile, record the guide pass's frozen kernels, load OIDN
         warm = render_mitsuba.render_scene(cases[0][1], w, h, args.spp, args.max_depth, seed=seed, guides=True,
-                                           template=template)
+                                           template=template, rr_depth=rr_depth)
         denoise_hdr(warm["rgb_linear"], warm["albedo"], warm["normal"])
     rows = []
     for index, scene, seed in cases:
@@ -90,7 +81,7 @@ def child(args) -> dict:
         glass = compute_labels(scene, w, h).instances > 0
         cpu = time.process_time()
         rendered = render_mitsuba.render_scene(scene, w, h, args.spp, args.max_depth, seed=seed, guides=True,
-                                               template=template)
+                                               template=template, rr_depth=rr_depth)
         cpu = time.process_time() - cpu
         image = tonemap_srgb8(denoise_hdr(rendered["rgb_linear"], rendered["albedo"], rendered["normal"]), 0.0)
         rows.append({"index": index, "render_s": rendered["timings"]["render_s"], "core_s": cpu,

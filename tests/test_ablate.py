@@ -5,6 +5,7 @@ at two real fractions, rerun skips finished cells, a failing cell is recorded an
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import re
@@ -81,9 +82,16 @@ def test_the_render_section_keeps_the_render_settings_bounds():
     from synthglass.study.study_config import RenderSection
     from synthglass.typed_config import bounds_of
 
-    for name in ("width", "height", "spp", "max_depth"):
+    for name in ("width", "height", "spp", "max_depth", "rr_depth"):
         assert bounds_of(RenderSection, name) == bounds_of(RenderSettings, name)
     assert "__post_init__" not in vars(RenderSection)
+
+
+def test_a_render_sections_roulette_reaches_its_renders_and_identity_only_when_set():
+    plain = load_config(SMOKE).synthetic.render
+    early = load_config(SMOKE, ["synthetic.render.rr_depth=3"]).synthetic.render
+    assert plain.settings().rr_depth == 5 and early.settings().rr_depth == 3
+    assert "rr_depth" not in json.dumps(plain.identity()) and early.identity() != plain.identity()
 
 
 def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):

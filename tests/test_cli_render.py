@@ -66,6 +66,21 @@ def test_same_command_same_bytes(reference_run, tmp_path):
         assert sample_bytes(again, index) == sample_bytes(reference_run, index)
 
 
+def test_an_earlier_roulette_changes_the_image_only_and_is_recorded(reference_run, tmp_path):
+    """--rr-depth 2 traces other paths: other RGB, the same labels; the run and its samples record
+    it, while the default leaves every record as it was before the setting existed."""
+    early = tmp_path / "early"
+    synthglass("render", "--n", "1", "--seed", "7", "--rr-depth", "2", "--out", str(early), *TINY)
+    ours, reference = sample_bytes(early, 0), sample_bytes(reference_run, 0)
+    assert ours["rgb.png"] != reference["rgb.png"]
+    assert all(ours[name] == reference[name] for name in LABEL_FILES if name != "meta.json")
+    render = json.loads(ours["meta.json"])["render"]
+    assert render["rr_depth"] == 2 and render["max_depth"] == 12
+    assert "rr_depth" not in json.loads(reference["meta.json"])["render"]
+    assert "rr_depth: 2" in (early / "config.yaml").read_text()
+    assert "rr_depth" not in (reference_run / "config.yaml").read_text()
+
+
 def test_other_seed_other_samples(reference_run, tmp_path):
     other = tmp_path / "other"
     synthglass("render", "--n", "1", "--seed", "8", "--out", str(other), *TINY)
@@ -126,6 +141,7 @@ def test_other_configuration_is_refused(reference_run, capsys):
         (["--n", "2", "--shard", "x"], "shard"),
         (["--n", "2", "--width", "15"], "16"),
         (["--n", "2", "--height", "8"], "16"),
+        (["--n", "2", "--rr-depth", "0"], "--rr-depth"),
         (["--n", "2", "--scene", "does-not-exist.yaml"], "does-not-exist.yaml"),
         (["--n", "2", "--variant", "no_such_variant"], "no_such_variant"),
     ],

@@ -32,6 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"samples per pixel (default {defaults.spp}, denoised: chosen in BENCHMARKS.md)")
     parser.add_argument("--max-depth", type=int, default=defaults.max_depth,
                         help=f"longest light path (default {defaults.max_depth})")
+    parser.add_argument("--rr-depth", type=int, default=defaults.rr_depth,
+                        help=f"path depth from which Russian roulette may end paths (default "
+                             f"{defaults.rr_depth}; earlier: cheaper, noisier; BENCHMARKS.md)")
     parser.add_argument("--variant", default=None,
                         help="Mitsuba variant: auto (default), llvm_ad_rgb, scalar_rgb or cuda_ad_rgb")
     parser.add_argument("--workers", type=int, default=1, help="render processes on this machine (default 1)")
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         settings=RenderSettings(
             width=args.width, height=args.height, spp=args.spp, max_depth=args.max_depth,
-            save_scene=args.save_scene, denoise=args.denoise,
+            rr_depth=args.rr_depth, save_scene=args.save_scene, denoise=args.denoise,
         ),
         variant=args.variant,
         workers=args.workers,

@@ -104,7 +104,7 @@ def run_config(job: RenderJob, family) -> dict:
             "width": job.settings.width,
             "height": job.settings.height,
             "spp": job.settings.spp,
-            "max_depth": job.settings.max_depth,
+            **job.settings.integrator_record(),
             "integrator": INTEGRATOR,
             "save_scene": job.settings.save_scene,
             "denoise": job.settings.denoise,

@@ -27,7 +27,7 @@ from synthglass import family_config, seeds
 from synthglass.errors import UserError
 from synthglass.formats import native
 from synthglass.labels.compute import compute_labels
-from synthglass.render import MIN_MAX_DEPTH
+from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH
 from synthglass.render.denoise import denoise_hdr, require_denoiser
 from synthglass.render.scene_spec import INTEGRATOR
 from synthglass.render.sensor import apply_sensor, sensor_active
@@ -56,6 +56,9 @@ class RenderSettings:
     height: int = setting(504, "Image height in pixels.", 16)
     spp: int = setting(16, "Samples per pixel (with denoising: BENCHMARKS.md, \"Denoising\").", 1)
     max_depth: int = setting(12, "Longest light path (at least 2: light must pass glass).", MIN_MAX_DEPTH)
+    rr_depth: int = setting(
+        ROULETTE_DEPTH, "Path depth from which Russian roulette may end paths (volpath's rr_depth; "
+        "earlier is cheaper and noisier: BENCHMARKS.md, \"Russian roulette from an earlier depth\").", 1)
     save_scene: bool = setting(False, "Also write each sample's Mitsuba scene.xml and meshes.")
     denoise: bool = setting(
         True, "Open Image Denoise on the HDR image, with albedo/normal guides (labels untouched).")
@@ -76,9 +79,17 @@ class RenderSettings:
             require_denoiser()
 
     @property
-    def film(self) -> tuple[int, int, int, int]:
-        """(width, height, spp, max_depth): what a render template is built for."""
-        return (self.width, self.height, self.spp, self.max_depth)
+    def film(self) -> tuple[int, int, int, int, int]:
+        """(width, height, spp, max_depth, rr_depth): what a render template is built for."""
+        return (self.width, self.height, self.spp, self.max_depth, self.rr_depth)
+
+    def integrator_record(self) -> dict:
+        """The path-depth settings as run records and meta.json hold them: `rr_depth` only when it
+        is not volpath's default (records made before the setting existed stay as they were)."""
+        record = {"max_depth": self.max_depth}
+        if self.rr_depth != ROULETTE_DEPTH:
+            record["rr_depth"] = self.rr_depth
+        return record
 
 
 def warmup_plan(family, settings: RenderSettings, warmup_scenes: int):
@@ -191,8 +202,9 @@ class RenderWorker:
         with `settings.denoise` the denoised one (the camera sees the final radiance)."""
         from synthglass.render.mitsuba import render_scene  # deferred: loads mitsuba and drjit
 
-        rendered = render_scene(scene, *settings.film, seed=seeds.render_seed(seed, index),
-                                guides=settings.denoise, template=self.template)
+        rendered = render_scene(scene, settings.width, settings.height, settings.spp, settings.max_depth,
+                                seed=seeds.render_seed(seed, index), guides=settings.denoise,
+                                template=self.template, rr_depth=settings.rr_depth)
         clock.timings.update(rendered.get("timings", {}))
         if not settings.denoise:
             return rendered["rgb"], rendered["rgb_linear"]
@@ -222,7 +234,7 @@ def _write(out: Path, index: int, seed: int, config_sha256: str, settings: Rende
     render = {
         "integrator": INTEGRATOR,
         "spp": settings.spp,
-        "max_depth": settings.max_depth,
+        **settings.integrator_record(),
         "width": settings.width,
         "height": settings.height,
         "sample_seed": render_seed,
@@ -247,7 +259,8 @@ def _write(out: Path, index: int, seed: int, config_sha256: str, settings: Rende
         if settings.save_scene:
             from synthglass.render.scene_xml import write_scene_xml  # deferred: loads mitsuba and drjit
 
-            write_scene_xml(scene, folder, *settings.film, render_seed)
+            write_scene_xml(scene, folder, settings.width, settings.height, settings.spp, settings.max_depth,
+                            render_seed, settings.rr_depth)
 
 
 class _Stopwatch:

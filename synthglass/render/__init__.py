@@ -13,3 +13,8 @@ MIN_MAX_DEPTH = 2
 """The shortest light path (`max_depth`) any render is made with: light must pass glass (a path
 of one segment ends at the first surface it meets). Render settings declare it as their bound
 (job/worker.RenderSettings) and `scene_spec` refuses less."""
+ROULETTE_DEPTH = 5
+"""The path depth at which `volpath` starts Russian roulette unless told otherwise (Mitsuba's
+default `rr_depth`): the render setting `rr_depth`'s default, left out of the integrator, run
+records and meta.json while it holds, so renders made before the setting existed keep their
+identity (BENCHMARKS.md, "Russian roulette from an earlier depth")."""

@@ -20,7 +20,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from synthglass.render import MIN_MAX_DEPTH, tonemap
+from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH, tonemap
 from synthglass.render.scene_spec import SceneSpec, scene_spec
 from synthglass.render.template import SceneTemplate, TemplatePlan, bitmap_loader, mesh_of, plugin_value
 from synthglass.scene.types import Scene
@@ -60,25 +60,27 @@ def _free() -> None:
     gc.collect()
 
 
-def reserve_scenes(template: SceneTemplate, scenes, width: int, height: int, spp: int, max_depth: int) -> None:
+def reserve_scenes(template: SceneTemplate, scenes, width: int, height: int, spp: int, max_depth: int,
+                   rr_depth: int = ROULETTE_DEPTH) -> None:
     """Size `template` for `scenes` before rendering (see SceneTemplate.reserve): a render job
     passes scenes of its family, so that its samples compile nothing new."""
-    plan = template_plan(scenes, width, height, spp, max_depth)
+    plan = template_plan(scenes, width, height, spp, max_depth, rr_depth)
     if plan is not None:
         template.reserve_plan(plan)
 
 
-def template_plan(scenes, width: int, height: int, spp: int, max_depth: int) -> TemplatePlan | None:
+def template_plan(scenes, width: int, height: int, spp: int, max_depth: int,
+                  rr_depth: int = ROULETTE_DEPTH) -> TemplatePlan | None:
     """The SceneTemplate plan for `scenes` at this film (None in scalar variants, which render
     without a template): plain data, made once per job and handed to its workers."""
     if mi.variant().startswith("scalar"):
         return None
-    return SceneTemplate.plan(scene_spec(scene, width, height, spp, max_depth, 0) for scene in scenes)
+    return SceneTemplate.plan(scene_spec(scene, width, height, spp, max_depth, 0, rr_depth) for scene in scenes)
 
 
 def render_scene(
     scene: Scene, width: int, height: int, spp: int, max_depth: int, seed: int, guides: bool = False,
-    template: SceneTemplate | None = None,
+    template: SceneTemplate | None = None, rr_depth: int = ROULETTE_DEPTH,
 ) -> dict:
     """Path-trace `scene` at width x height with spp samples per pixel and paths of max_depth.
 
@@ -87,6 +89,7 @@ def render_scene(
     template: the SceneTemplate to render through in vectorised variants, kept by the caller from
     sample to sample so that its kernels are compiled once (a render worker holds one); None: a
     template for this call alone. The pixels are the same either way.
+    rr_depth: the path depth from which Russian roulette may end paths (volpath's default 5).
 
     Returns a dict:
       rgb_linear: (H, W, 3) float32 linear radiance times 2**scene.exposure_ev (non-finite -> 0)
@@ -98,7 +101,7 @@ def render_scene(
         reading the image back), tonemap_s, and guides_s with guides=True
     """
     start = time.perf_counter()
-    spec = scene_spec(scene, width, height, spp, max_depth, seed)
+    spec = scene_spec(scene, width, height, spp, max_depth, seed, rr_depth)
     one_off = mi.variant().startswith("scalar")
     if one_off:
         # Nothing is compiled in scalar variants: a one-off scene (its sampler holds the seed).

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.render import MIN_MAX_DEPTH
+from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH
 from synthglass.scene.lighting import SKY_SHAPE
 from synthglass.scene.types import (
     AreaLight, Box, Camera, GlassMaterial, Material, PointLight, Rect, Scene, SkyLight, SunLight,
@@ -321,8 +321,10 @@ def sensor_to_world(camera: Camera) -> np.ndarray:
     return to_world
 
 
-def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, seed: int) -> SceneSpec:
-    """The SceneSpec of `scene` rendered at width x height, spp samples, path depth max_depth.
+def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, seed: int,
+               rr_depth: int = ROULETTE_DEPTH) -> SceneSpec:
+    """The SceneSpec of `scene` rendered at width x height, spp samples, path depth max_depth,
+    Russian roulette from depth `rr_depth`.
 
     seed: the sampler's seed (reduced modulo 2**32); Mitsuba is then run with its own seed 0, so
     the exported scene.xml, rendered plainly, repeats the same samples.
@@ -332,6 +334,8 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
     if max_depth < MIN_MAX_DEPTH:
         raise ValueError(f"max_depth must be at least {MIN_MAX_DEPTH} (light must pass glass), "
                          f"got {max_depth}")
+    if rr_depth < 1:
+        raise ValueError(f"rr_depth must be at least 1, got {rr_depth}")
     registry = _Registry()
     meshes: list[MeshSpec] = []
 
@@ -395,4 +399,6 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
         },
     }
     integrator = {"type": INTEGRATOR, "max_depth": int(max_depth)}
+    if rr_depth != ROULETTE_DEPTH:  # the default is volpath's own: its specs stay as they were
+        integrator["rr_depth"] = int(rr_depth)
     return SceneSpec(meshes, registry.bsdfs, registry.images, emitters, sensor, integrator)

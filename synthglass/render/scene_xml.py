@@ -21,6 +21,7 @@ import mitsuba as mi
 import numpy as np
 import trimesh
 
+from synthglass.render import ROULETTE_DEPTH
 from synthglass.render.scene_spec import (
     RGB, Matrix, MeshSpec, Point, SceneSpec, TextureRef, Vector, scene_spec,
 )
@@ -147,7 +148,7 @@ def write_spec_xml(spec: SceneSpec, folder: Path) -> Path:
 
 
 def write_scene_xml(scene: Scene, folder: Path, width: int, height: int, spp: int, max_depth: int,
-                    seed: int) -> Path:
-    """Write the Mitsuba scene that `render_scene(scene, width, height, spp, max_depth, seed)`
-    renders as folder/scene.xml (+ meshes/, textures/); returns the XML's path."""
-    return write_spec_xml(scene_spec(scene, width, height, spp, max_depth, seed), folder)
+                    seed: int, rr_depth: int = ROULETTE_DEPTH) -> Path:
+    """Write the Mitsuba scene that `render_scene(scene, width, height, spp, max_depth, seed,
+    rr_depth=rr_depth)` renders as folder/scene.xml (+ meshes/, textures/); returns the XML's path."""
+    return write_spec_xml(scene_spec(scene, width, height, spp, max_depth, seed, rr_depth), folder)

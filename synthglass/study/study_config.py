@@ -55,6 +55,9 @@ class RenderSection:
                        "`synthglass render`).", **bounds_of(RenderSettings, "spp"))
     max_depth: int = setting(RenderSettings.max_depth, "Longest light path (light must pass glass).",
                              **bounds_of(RenderSettings, "max_depth"))
+    rr_depth: int = setting(RenderSettings.rr_depth, "Path depth from which Russian roulette may end paths "
+                            "(`synthglass render --rr-depth`).", added_later=True,
+                            **bounds_of(RenderSettings, "rr_depth"))
     denoise: bool = setting(
         RenderSettings.denoise,
         "Open Image Denoise on the image (labels are never denoised), as `synthglass render` does by "
@@ -67,7 +70,7 @@ class RenderSection:
     def settings(self) -> RenderSettings:
         """The render job's settings (the fields above keep their bounds)."""
         return RenderSettings(width=self.width, height=self.height, spp=self.spp, max_depth=self.max_depth,
-                              denoise=self.denoise)
+                              rr_depth=self.rr_depth, denoise=self.denoise)
 
     def identity(self) -> dict:
         """What decides the pixels and labels, not how the job was run: the settings, the image
