@@ -44,18 +44,23 @@ class CellSpec:
         """How the cell trains (`recipes.RECIPES`)."""
         return RECIPES[self.source]
 
-    def label(self) -> str:
-        """Readable name: `pretrain_finetune-n2000-f0.25-s0`, `synthetic_only-n2000-no_camera-s0`."""
+    def label(self, seed: bool = True, all_knobs_on: str | None = None) -> str:
+        """Readable name: `pretrain_finetune-n2000-f0.25-s0`, `synthetic_only-n2000-no_camera-s0`;
+        `seed` False leaves the seed out; `all_knobs_on` names, where a knob would stand, a cell
+        that switches none off (the knobs table's `all_on`)."""
         parts = [self.source]
         if self.synthetic_size is not None:
             parts.append(f"n{self.synthetic_size}")
         if self.knob is not None:
             parts.append(f"no_{self.knob}")
+        elif all_knobs_on is not None:
+            parts.append(all_knobs_on)
         if self.mix_ratio is not None:
             parts.append(f"r{self.mix_ratio:g}")
         if self.real_fraction is not None:
             parts.append(f"f{self.real_fraction:g}")
-        parts.append(f"s{self.seed}")
+        if seed:
+            parts.append(f"s{self.seed}")
         return "-".join(parts)
 
     def without_seed(self) -> dict:
@@ -230,8 +235,7 @@ class Planner:
 
     def group_id(self, cell: CellSpec) -> str:
         """The cell without its seed: the rows that results.md averages over seeds."""
-        label = cell.label().rsplit("-s", 1)[0]
-        return f"{label}-{config_digest(self.cell_identity(cell, with_seed=False), 8)}"
+        return f"{cell.label(seed=False)}-{config_digest(self.cell_identity(cell, with_seed=False), 8)}"
 
 
 def synthetic_placeholder(knob: str | None, n: int) -> str:

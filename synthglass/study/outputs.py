@@ -12,9 +12,9 @@ outcome of a cell wins over a row file's.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from synthglass.formats.jsonio import read_json
 from synthglass.study import cells as study_cells, renders as study_renders, table_rows
 from synthglass.study.aggregate import Group, group_rows, sheet_test_groups
 from synthglass.study.plots import (plot_knobs, plot_learning_curves, plot_real_fraction, plot_synthetic_size,
@@ -29,10 +29,6 @@ PLOT_FILES = {"real_fraction": "plot_real_fraction.png", "synthetic_size": "plot
               "knobs": "plot_knobs.png", "curves_pretrain": "curves_pretrain.png",
               "curves_target": "curves_target.png", "sheet": "contact_sheet.png",
               "sheet_hardest": "contact_sheet_hardest.png"}
-
-
-def _read_json(path: Path):
-    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def write_outputs(study) -> dict[str, str]:
@@ -214,7 +210,7 @@ def sheet_checkpoints(study) -> dict[str, Path]:
                 and cell.synthetic_size in (None, config.synthetic_size)):
             record = study.out / "cells" / study.ids[cell] / "metrics.json"
             if record.is_file():
-                checkpoint = _read_json(record)["checkpoint"]
+                checkpoint = read_json(record)["checkpoint"]
                 found[f"{cell.source} {100 * fraction:g} %"] = study_path(checkpoint, study.out)
     return found if len(found) == 2 else {}
 
@@ -289,7 +285,7 @@ def pretrain_seconds(study, rows: list[CellRow] = ()) -> float:
     for job_id in jobs:
         done = study.cache / "pretrain" / job_id / "done.json"
         if done.is_file():
-            total += float(_read_json(done).get("seconds") or 0.0)
+            total += float(read_json(done).get("seconds") or 0.0)
         else:
             total += float(recorded.get(job_id) or 0.0)
     return total

@@ -45,6 +45,7 @@ from synthglass import atomic
 from synthglass.engine import evaluate
 from synthglass.engine.train import train as train_run
 from synthglass.errors import UserError
+from synthglass.formats.jsonio import read_json
 from synthglass.identity import config_digest, differences
 from synthglass.study import cells as study_cells, renders as study_renders, outputs as study_outputs
 from synthglass.study import table_rows
@@ -61,10 +62,6 @@ def write_json_atomic(path: Path, value) -> None:
     with atomic.replacing(path, fsync=True) as temporary, open(temporary, "w", encoding="utf-8") as handle:
         json.dump(value, handle, indent=1, sort_keys=True, allow_nan=True)
         handle.write("\n")
-
-
-def _read_json(path: Path):
-    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def _cell_run(record: dict) -> dict:
@@ -308,7 +305,7 @@ class StudyRunner:
         if (folder / "train").exists():
             return
         (folder / "continues.json").unlink(missing_ok=True)  # from a failed attempt: it starts over
-        mine = comparable(_read_json(folder / Path(records).name))
+        mine = comparable(read_json(folder / Path(records).name))
         if mine is None:
             return
         shorter = {}  # folder -> its epoch cap
@@ -316,7 +313,7 @@ class StudyRunner:
             other = record.parent
             if other == folder or not (other / "done.json").is_file():
                 continue
-            theirs = comparable(_read_json(record))
+            theirs = comparable(read_json(record))
             changed = differences(theirs, mine) if theirs is not None else []
             if len(changed) == 1 and changed[0][0] == epochs_key and changed[0][1] < changed[0][2]:
                 shorter[other] = changed[0][1]
@@ -326,7 +323,7 @@ class StudyRunner:
         partial = folder / ".train.copying"
         shutil.rmtree(partial, ignore_errors=True)
         shutil.copytree(other / "train", partial)
-        seconds = _read_json(other / "done.json").get("seconds") or 0.0
+        seconds = read_json(other / "done.json").get("seconds") or 0.0
         write_json_atomic(folder / "continues.json", {"from": other.name, "epochs": shorter[other],
                                                       "seconds": seconds})
         os.replace(partial, folder / "train")
@@ -337,7 +334,7 @@ class StudyRunner:
         resume an interrupted run. Returns (best.pt, the trainer's summary)."""
         done, run = folder / "done.json", folder / "train"
         if finished_training(folder):
-            return run / "best.pt", _read_json(done)
+            return run / "best.pt", read_json(done)
         resolved = study_cells.resolve_roots(train, self.target, self._view_folder)
         if self.threads is not None:
             resolved["train"]["threads"] = self.threads

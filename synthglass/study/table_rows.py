@@ -47,18 +47,7 @@ class TableRow:
 def row_label(table: str, cell: CellSpec) -> str:
     """The cell's label without its seed (`CellSpec.label`), with `all_on` in the knobs table's
     row that switches no knob off."""
-    parts = [cell.source]
-    if cell.synthetic_size is not None:
-        parts.append(f"n{cell.synthetic_size}")
-    if cell.knob is not None:
-        parts.append(f"no_{cell.knob}")
-    elif table == "knobs":
-        parts.append("all_on")
-    if cell.mix_ratio is not None:
-        parts.append(f"r{cell.mix_ratio:g}")
-    if cell.real_fraction is not None:
-        parts.append(f"f{cell.real_fraction:g}")
-    return "-".join(parts)
+    return cell.label(seed=False, all_knobs_on="all_on" if table == "knobs" else None)
 
 
 def table_rows(config: AblationConfig) -> dict[str, TableRow]:
