@@ -2,7 +2,7 @@
 
     python benchmarks/quality.py [--family default --family office ...] [--scenes 3]
                                  [--width 320 --height 256] [--spp 4,8,16,32,64]
-                                 [--reference-spp 1024] [--cache DIR] [--markdown FILE]
+                                 [--reference-spp 1024] [--rr-depth 5,3] [--cache DIR] [--markdown FILE]
 
 For the first `--scenes` samples of each family (the render job's own scenes and seeds, sensor
 effects off), renders a reference at `--reference-spp` as independent 128-spp passes with seeds
@@ -21,7 +21,9 @@ so that a change to the guides or the denoiser is measured anew against the same
 so an interrupted run resumes and `--references-only` can prepare the references first. Times
 are seconds per image on a warm template: per spp the template is sized for all the scenes of the
 run and its kernels compiled on one untimed render first (two, so that the guide pass replays its
-frozen kernels as in a job after its first samples). The load average is printed: other
+frozen kernels as in a job after its first samples). `--rr-depth` measures every spp once per
+depth from which Russian roulette may end paths (the reference keeps the default depth: roulette
+does not change the image the samples converge to). The load average is printed: other
 processes share the cores.
 """
 
@@ -122,7 +124,8 @@ def reference_passes(scene, args, folder: Path, seed: int, template) -> tuple[li
     return passes, seconds
 
 
-def measure(scene, args, spp: int, seed: int, reference: np.ndarray, glass: np.ndarray, template) -> dict:
+def measure(scene, args, spp: int, rr_depth: int, seed: int, reference: np.ndarray, glass: np.ndarray,
+            template) -> dict:
     """One image's seconds (wall), core-seconds (this process's CPU time, all its threads: less
     sensitive to other processes than wall time), PSNRs and firefly share, plain and denoised."""
     import mitsuba as mi
@@ -133,7 +136,7 @@ def measure(scene, args, spp: int, seed: int, reference: np.ndarray, glass: np.n
 
     cpu = [time.process_time()]
     rendered = render_scene(scene, args.width, args.height, spp, args.max_depth, seed=seed, guides=True,
-                            template=template)
+                            template=template, rr_depth=rr_depth)
     cpu.append(time.process_time())
     # The guide pass once more on its own, for its CPU time (render_scene times it only on the wall).
     rays = template.frozen("guides", specular_guides)(template.scene, mi.UInt32(seed), args.width, args.height)
@@ -166,6 +169,9 @@ def main() -> int:
     parser.add_argument("--max-depth", type=int, default=12)
     parser.add_argument("--spp", default="4,8,16,32,64")
     parser.add_argument("--reference-spp", type=int, default=1024)
+    parser.add_argument("--rr-depth", default=None,
+                        help="comma-separated depths from which Russian roulette may end paths "
+                             "(default: the render setting's default only)")
     parser.add_argument("--cache", type=Path, default=Path.home() / ".cache" / "synthglass" / "quality")
     parser.add_argument("--references-only", action="store_true", help="render the references and stop")
     parser.add_argument("--variant", default=None)
@@ -173,6 +179,9 @@ def main() -> int:
     args = parser.parse_args()
     families = args.family or FAMILIES
     spps = [int(s) for s in args.spp.split(",")]
+    from synthglass.render import ROULETTE_DEPTH
+    depths = [int(d) for d in args.rr_depth.split(",")] if args.rr_depth else [ROULETTE_DEPTH]
+    settings = [(spp, depth) for spp in spps for depth in depths]
     load_start = os.getloadavg()
 
     from synthglass import family_config
@@ -213,24 +222,30 @@ def main() -> int:
 
     rows: dict = {}
     code = render_code_key()
-    for spp in spps:
-        todo = [case for case in cases
-                if not (case[4] / f"row_{args.reference_spp}_{spp}_{code}.json").is_file()]
+
+    def row_path(folder: Path, spp: int, depth: int) -> Path:
+        # The default depth keeps the name rows had before the setting existed.
+        depth_part = "" if depth == ROULETTE_DEPTH else f"_rr{depth}"
+        return folder / f"row_{args.reference_spp}_{spp}{depth_part}_{code}.json"
+
+    for spp, depth in settings:
+        todo = [case for case in cases if not row_path(case[4], spp, depth).is_file()]
         if todo:
-            reserve_scenes(template, [case[2] for case in todo], args.width, args.height, spp, args.max_depth)
+            reserve_scenes(template, [case[2] for case in todo], args.width, args.height, spp, args.max_depth,
+                           depth)
             # Untimed: the first render compiles, the first two guide passes record their frozen
             # kernels (the first fill after a build changes sizes), the first denoise loads OIDN.
             for seed in (1, 2):
                 warm = render_scene(todo[0][2], args.width, args.height, spp, args.max_depth, seed=seed, guides=True,
-                                    template=template)
+                                    template=template, rr_depth=depth)
                 denoise_hdr(warm["rgb_linear"], warm["albedo"], warm["normal"])
         for family, index, scene, seed, folder in cases:
-            path = folder / f"row_{args.reference_spp}_{spp}_{code}.json"
+            path = row_path(folder, spp, depth)
             if not path.is_file():
                 reference, glass = references[(family, index)][:2]
-                path.write_text(json.dumps(measure(scene, args, spp, seed, reference, glass, template)))
-                print(f"{family} {index} {spp} spp done", file=sys.stderr, flush=True)
-            rows[(family, index, spp)] = json.loads(path.read_text())
+                path.write_text(json.dumps(measure(scene, args, spp, depth, seed, reference, glass, template)))
+                print(f"{family} {index} {spp} spp rr_depth {depth} done", file=sys.stderr, flush=True)
+            rows[(family, index, spp, depth)] = json.loads(path.read_text())
 
     load_end = os.getloadavg()
     lines = [
@@ -248,9 +263,9 @@ def main() -> int:
         "core-s: CPU seconds of this process (all threads); \"vs 64 plain\": x those of 64 spp without "
         "denoising on the same scenes.",
         "",
-        "| family | spp | denoise | s / image | core-s / image | core-s vs 64 plain | PSNR dB | PSNR glass dB | "
+        "| family | spp | rr_depth | denoise | s / image | core-s / image | core-s vs 64 plain | PSNR dB | PSNR glass dB | "
         "without the reference's noise, whole / glass dB | firefly share |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def mean(values):
@@ -259,17 +274,18 @@ def main() -> int:
 
     for family in families:
         indices = [index for f, index, *_ in cases if f == family]
-        base = mean([rows[(family, i, 64)]["plain"]["core_s"] for i in indices]) if 64 in spps else float("nan")
-        for spp in spps:
+        base = (mean([rows[(family, i, 64, depths[0])]["plain"]["core_s"] for i in indices])
+                if 64 in spps else float("nan"))
+        for spp, depth in settings:
             for mode in ("plain", "denoised"):
-                cells = [rows[(family, i, spp)][mode] for i in indices]
+                cells = [rows[(family, i, spp, depth)][mode] for i in indices]
                 core_s = mean([c["core_s"] for c in cells])
                 clean = [without_reference_noise(c["psnr"], references[(family, i)][2])
                          for c, i in zip(cells, indices)]
                 clean_glass = [without_reference_noise(c["psnr_glass"], references[(family, i)][3])
                                for c, i in zip(cells, indices)]
                 lines.append(
-                    f"| {family} | {spp} | {'OIDN' if mode == 'denoised' else 'no'} | {mean([c['s'] for c in cells]):.2f} | "
+                    f"| {family} | {spp} | {depth} | {'OIDN' if mode == 'denoised' else 'no'} | {mean([c['s'] for c in cells]):.2f} | "
                     f"{core_s:.2f} | {core_s / base:.2f} | {mean([c['psnr'] for c in cells]):.2f} | "
                     f"{mean([c['psnr_glass'] for c in cells]):.2f} | {mean(clean):.2f} / {mean(clean_glass):.2f} | "
                     f"{mean([c['fireflies'] for c in cells]):.1e} |")

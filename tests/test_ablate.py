@@ -201,7 +201,7 @@ def test_mixed_cells_weight_the_sources_and_select_on_real_validation():
     assert train["data"]["real_fraction"] == 0.5 and train["train"]["seed"] == 1
 
 
-def test_cpu_study_matrix_shares_pretrainings_outside_the_main_pool():
+def test_cpu_study_matrix_pretrains_every_seed_of_every_row():
     config = load_config(CPU)
     cells = study_cells.expand_cells(config)
     seeds = len(config.matrix.seeds)
@@ -214,11 +214,12 @@ def test_cpu_study_matrix_shares_pretrainings_outside_the_main_pool():
         job = study_cells.pretrain_of(cell, config)
         if job is not None:
             jobs.setdefault((job.synthetic_size, job.knob), set()).add(job.seed)
-    assert jobs.pop((1000, None)) == set(config.matrix.seeds)  # the main pool: one pretraining per seed
-    assert set(jobs) == {(250, None), (500, None), *((250, knob) for knob in config.matrix.knobs)}
-    assert all(shared == {config.matrix.seeds[0]} for shared in jobs.values())
-    unshared = load_config(CPU, ["matrix.share_pretraining=false"])
-    assert {study_cells.pretrain_of(cell, unshared).seed for cell in cells if cell.knob} == set(config.matrix.seeds)
+    # Three pretrainings per pool: a knob's effect carries the pretraining's variance.
+    assert set(jobs) == {(1000, None), (250, None), (500, None), *((250, knob) for knob in config.matrix.knobs)}
+    assert all(pretrained == set(config.matrix.seeds) for pretrained in jobs.values())
+    assert sum(len(pretrained) for pretrained in jobs.values()) == 21
+    shared = load_config(CPU, ["matrix.share_pretraining=true"])
+    assert {study_cells.pretrain_of(cell, shared).seed for cell in cells if cell.knob} == {config.matrix.seeds[0]}
 
 
 def test_render_section_carries_every_render_setting_into_the_pool_identity():
@@ -677,9 +678,17 @@ def test_smoke_results_store_paths_relative_to_the_study_folder(smoke):
     assert {row["checkpoint"] for row in rows if row["source"] == "real_only"} == {
         f"cells/{row['cell_id']}/train/best.pt" for row in rows if row["source"] == "real_only"}
     assert str(out) not in (out / "results.csv").read_text()
-    for record in (out / "cells").glob("*/metrics.json"):
-        checkpoint = read_json(record)["checkpoint"]
-        assert not os.path.isabs(checkpoint) and (out / checkpoint).is_file()
+    records = sorted((out / "cells").glob("*/metrics.json"))
+    assert records
+    for record in records:
+        metrics = read_json(record)
+        for checkpoint in (metrics["checkpoint"], metrics["eval"]["checkpoint"]):
+            assert not os.path.isabs(checkpoint) and (out / checkpoint).is_file()
+        assert (out / metrics["eval"]["data"]).is_dir()
+        target = read_json(record.with_name("cell.json"))["target"]
+        assert not os.path.isabs(target) and (out / target).resolve() == (out / metrics["eval"]["data"]).resolve()
+    for record in (out / "cells").glob("*/*.json"):  # the study's own records (not the runs' in train/)
+        assert str(out) not in record.read_text(), record  # no path of this machine
 
 
 def test_a_moved_study_folder_rewrites_the_same_results_from_its_own_files(smoke, tmp_path, capsys):

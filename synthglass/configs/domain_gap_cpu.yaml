@@ -76,7 +76,8 @@ matrix:
   knob_real_fraction: 0.1
   knob_synthetic_size: 250
   seeds: [0, 1, 2]
-  share_pretraining: true  # the scale and knob rows fine-tune every seed from one pretraining per pool
+  share_pretraining: false  # every seed of every row pretrains: a knob's effect and the scale row's
+                           # rise carry the pretraining's variance, and every row's ± means the same
 eval:
   batch_size: 8
   workers: 0

@@ -235,7 +235,7 @@ class StudyRunner:
     def _cell_record(self, cell: CellSpec) -> dict:
         job = study_cells.pretrain_of(cell, self.config)
         return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell],
-                "cell": asdict(cell), "target": str(self.target), "target_kind": self.config.target_label,
+                "cell": asdict(cell), "target": relative_path(self.target, self.out), "target_kind": self.config.target_label,
                 "pretrain": None if job is None else {"job_id": self.planner.pretrain_id(job),
                                                       "train_config": self.planner.pretrain_config(job)},
                 "train_config": self.planner.cell_config(cell)}
@@ -268,7 +268,9 @@ class StudyRunner:
             "format": CELL_FORMAT, "cell_id": self.ids[cell], "target": self.config.target_label,
             "checkpoint": relative_path(checkpoint, self.out), "metrics": flat_metrics(report["overall"]),
             "info": info,
-            "eval": report})
+            # the evaluation's own paths as the study's records store them (stored_paths)
+            "eval": {**report, "checkpoint": relative_path(checkpoint, self.out),
+                     "data": relative_path(self.target, self.out)}})
 
     def _pretrain(self, job: PretrainSpec) -> tuple[Path, dict]:
         """best.pt of the pretraining job (run once, shared by every cell that needs it)."""
@@ -349,6 +351,8 @@ class StudyRunner:
         # `seconds` is the run's whole training time: every process that trained it, and the shorter
         # run it continues (its last.pt, copied, carries that run's seconds).
         summary = {key: value for key, value in summary.items() if key != "validation"}
+        if "out" in summary:  # a path as the study's records store them (stored_paths)
+            summary["out"] = relative_path(summary["out"], self.out)
         write_json_atomic(done, summary)
         return best, summary
 
