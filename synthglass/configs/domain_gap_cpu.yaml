@@ -54,8 +54,11 @@ synthetic:
 base_train: small_cpu.yaml
 set: []
 pretrain:
-  set:                    # small_cpu.yaml's 800-image epochs and plateau rule, with a higher cap: at its
-    - train.epochs=80     # 30 the validation curve still rose (docs/study/cpu/README.md, "Pretraining length")
+  set:                    # one image budget for every pretraining: 30 of small_cpu.yaml's 800-image epochs,
+    - train.epochs=30     # without its plateau rule, so a knob-off pool and its all-on pool (and the scale
+    - train.stop_patience=null   # row's sizes) are pretrained on as many images; best.pt is still the
+                          # best validation on the pool's own held-out renders (docs/study/cpu/README.md,
+                          # "One pretraining budget")
 finetune:
   set:                    # the target's training split is 24 to 216 frames: shorter epochs, and the
     - data.samples_per_epoch=240   # patience that its noisy 24-frame validation needs: at patience 4
