@@ -13,7 +13,8 @@ Prints markdown tables:
   this machine's speed varies by up to 2x from run to run;
 - content: each scene rendered plainly (`load_spec`, no template) with one thing changed, as the
   kernel's execution time relative to the unchanged scene: glass removed, opaque materials made
-  plain diffuse, area lights removed, the environment made a constant colour, max_depth 8 and 6,
+  plain diffuse (and each kind alone: principled plastics or conductors made diffuse, bitmap
+  textures made their mean colour), area lights removed, the environment made a constant colour, max_depth 8 and 6,
   the `path` integrator (not a choice: it passes no direct light through glass);
 - paths: the distribution of path lengths under BSDF sampling with volpath's Russian roulette
   (from depth 5, survival min(max throughput * eta^2, 0.95)), per pixel sample and per SIMD
@@ -83,6 +84,8 @@ def _without(spec, change: str):
         glass = {"thindielectric", "dielectric", "roughdielectric", "principledthin"}
         changed.bsdfs = {key: (value if value.get("type") in glass or key.startswith("emitter")
                                else {"type": "diffuse"}) for key, value in spec.bsdfs.items()}
+    elif change in ("plastic as diffuse", "metal as diffuse", "textures as colours"):
+        changed.bsdfs = {key: _opaque_changed(value, change, spec.images) for key, value in spec.bsdfs.items()}
     elif change == "no area lights":
         changed.meshes = [m if m.emitter is None or m.id == "pad_light" else
                           MeshSpec(m.id, m.vertices, m.faces, m.uvs, m.bsdf, None) for m in spec.meshes]
@@ -98,7 +101,36 @@ def _without(spec, change: str):
     return changed
 
 
-CHANGES = ("no glass", "plain diffuse opaque", "no area lights", "constant environment", "max_depth 8",
+def _opaque_changed(bsdf: dict, change: str, images: dict) -> dict:
+    """One kind of opaque material changed (`twosided` wrappers of `scene_spec.opaque_bsdf`):
+    principled plastics, or (rough) conductors, made diffuse of the same colour or texture; or
+    every bitmap texture made its mean colour."""
+    if bsdf.get("type") != "twosided":
+        return bsdf
+    inner = bsdf["material"]
+    kind = inner.get("type")
+    if change == "plastic as diffuse" and kind == "principled":
+        inner = {"type": "diffuse", "reflectance": inner["base_color"]}
+    elif change == "metal as diffuse" and kind in ("conductor", "roughconductor"):
+        inner = {"type": "diffuse", "reflectance": inner["specular_reflectance"]}
+    elif change == "textures as colours":
+        inner = {key: _mean_colour(value, images) for key, value in inner.items()}
+    return {**bsdf, "material": inner}
+
+
+def _mean_colour(value, images: dict):
+    """A `bitmap` texture plugin dict (its image in `images`, SceneSpec.images) as its mean RGB;
+    anything else as it is."""
+    from synthglass.render.scene_spec import RGB
+
+    if isinstance(value, dict) and value.get("type") == "bitmap":
+        mean = np.asarray(images[value["bitmap"].key], dtype=np.float64).reshape(-1, 3).mean(axis=0)
+        return RGB(tuple(float(v) for v in mean))
+    return value
+
+
+CHANGES = ("no glass", "plain diffuse opaque", "plastic as diffuse", "metal as diffuse", "textures as colours",
+           "no area lights", "constant environment", "max_depth 8",
            "max_depth 6", "path integrator")
 
 
