@@ -22,8 +22,9 @@ so an interrupted run resumes and `--references-only` can prepare the references
 are seconds per image on a warm template: per spp the template is sized for all the scenes of the
 run and its kernels compiled on one untimed render first (two, so that the guide pass replays its
 frozen kernels as in a job after its first samples). `--rr-depth` measures every spp once per
-depth from which Russian roulette may end paths (the reference keeps the default depth: roulette
-does not change the image the samples converge to). The load average is printed: other
+depth from which Russian roulette may end paths (references start it at volpath's own depth 5,
+whatever the default: roulette does not change the image the samples converge to, and their
+cache stays valid). The load average is printed: other
 processes share the cores.
 """
 
@@ -85,7 +86,9 @@ def scene_key(scene, args) -> str:
     """A hash of what Mitsuba loads for this scene (geometry, materials, lights, camera)."""
     from synthglass.render.scene_spec import scene_spec
 
-    spec = scene_spec(scene, args.width, args.height, 1, args.max_depth, 0)
+    from synthglass.render import VOLPATH_RR_DEPTH
+
+    spec = scene_spec(scene, args.width, args.height, 1, args.max_depth, 0, VOLPATH_RR_DEPTH)
     digest = hashlib.sha256()
     for mesh in spec.meshes:
         digest.update(mesh.id.encode() + mesh.bsdf.encode() + repr(mesh.emitter).encode())
@@ -108,6 +111,7 @@ def render_code_key() -> str:
 
 def reference_passes(scene, args, folder: Path, seed: int, template) -> tuple[list[np.ndarray], float]:
     """The reference's 128-spp linear passes (cached one by one) and the seconds spent on new ones."""
+    from synthglass.render import VOLPATH_RR_DEPTH
     from synthglass.render.mitsuba import render_scene
 
     passes, seconds = [], 0.0
@@ -116,7 +120,8 @@ def reference_passes(scene, args, folder: Path, seed: int, template) -> tuple[li
         if not path.is_file():
             start = time.perf_counter()
             linear = render_scene(scene, args.width, args.height, PASS_SPP, args.max_depth,
-                                  seed=(seed + 7919 * (k + 1)) % 2**32, template=template)["rgb_linear"]
+                                  seed=(seed + 7919 * (k + 1)) % 2**32, template=template,
+                                  rr_depth=VOLPATH_RR_DEPTH)["rgb_linear"]
             seconds += time.perf_counter() - start
             np.save(folder / f".pass_{k:03d}.npy", linear)
             os.replace(folder / f".pass_{k:03d}.npy", path)
@@ -179,7 +184,7 @@ def main() -> int:
     args = parser.parse_args()
     families = args.family or FAMILIES
     spps = [int(s) for s in args.spp.split(",")]
-    from synthglass.render import ROULETTE_DEPTH
+    from synthglass.render import ROULETTE_DEPTH, VOLPATH_RR_DEPTH
     depths = [int(d) for d in args.rr_depth.split(",")] if args.rr_depth else [ROULETTE_DEPTH]
     settings = [(spp, depth) for spp in spps for depth in depths]
     load_start = os.getloadavg()
@@ -225,7 +230,7 @@ def main() -> int:
 
     def row_path(folder: Path, spp: int, depth: int) -> Path:
         # The default depth keeps the name rows had before the setting existed.
-        depth_part = "" if depth == ROULETTE_DEPTH else f"_rr{depth}"
+        depth_part = "" if depth == VOLPATH_RR_DEPTH else f"_rr{depth}"
         return folder / f"row_{args.reference_spp}_{spp}{depth_part}_{code}.json"
 
     for spp, depth in settings:

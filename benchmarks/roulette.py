@@ -4,12 +4,12 @@
                                   [--spp 16] [--rr-depths 5,3,2] [--reference-spp 256]
                                   [--cache DIR]
 
-`volpath` starts Russian roulette at depth `rr_depth` (Mitsuba's default 5, the default of
-`synthglass render --rr-depth`). Most of the families' paths end at depth 5-8 and a packet of the vectorised kernel
+`volpath` starts Russian roulette at depth `rr_depth` (Mitsuba's default 5; `synthglass render
+--rr-depth`'s default is `render.ROULETTE_DEPTH`). Most of the families' paths end at depth 5-8 and a packet of the vectorised kernel
 runs to its longest path (BENCHMARKS.md, "Inside the path tracer"), so an earlier start could
 shorten the kernel; it also adds noise, which the denoiser may or may not take out. For the first
 `--scenes` samples of the family (the render job's scenes and render seeds)
-(sensor effects come after the path tracer and are not applied) this renders a reference with the default roulette (`--reference-spp` as 128-spp passes with
+(sensor effects come after the path tracer and are not applied) this renders a reference with volpath's own roulette (`--reference-spp` as 128-spp passes with
 other seeds, cached under `--cache`), then, for each `rr_depth`, the job's image (`--spp`,
 guides, Open Image Denoise) through a template warmed on those scenes, and prints per scene and
 on average the path tracer's seconds, the process's CPU seconds of the render and the PSNR of
@@ -44,14 +44,14 @@ def child(args) -> dict:
     from synthglass import family_config
     from synthglass.job.worker import RenderWorker
     from synthglass.labels.compute import compute_labels
-    from synthglass.render import ROULETTE_DEPTH, mitsuba as render_mitsuba
+    from synthglass.render import VOLPATH_RR_DEPTH, mitsuba as render_mitsuba
     from synthglass.render.denoise import denoise_hdr
     from synthglass.render.tonemap import tonemap_srgb8
     from synthglass.resources import scene_file
     from synthglass.scene import build_scene
     from synthglass.seeds import render_seed, scene_rng
 
-    rr_depth = ROULETTE_DEPTH if args.one is None else args.one
+    rr_depth = VOLPATH_RR_DEPTH if args.one is None else args.one  # references: volpath's own depth
     worker = RenderWorker(str(scene_file(args.family)), None, None)
     template = worker.template
     loaded = family_config.load_family(scene_file(args.family))
@@ -64,7 +64,7 @@ def child(args) -> dict:
                 if not path.is_file():
                     linear = render_mitsuba.render_scene(scene, w, h, PASS_SPP, args.max_depth,
                                                          seed=(seed + 7919 * (k + 1)) % 2**32,
-                                                         template=template)["rgb_linear"]
+                                                         template=template, rr_depth=rr_depth)["rgb_linear"]
                     np.save(path.with_suffix(".tmp.npy"), linear)
                     os.replace(path.with_suffix(".tmp.npy"), path)
         return {}

@@ -88,10 +88,12 @@ def test_the_render_section_keeps_the_render_settings_bounds():
 
 
 def test_a_render_sections_roulette_reaches_its_renders_and_identity_only_when_set():
+    from synthglass.render import ROULETTE_DEPTH, VOLPATH_RR_DEPTH
+
     plain = load_config(SMOKE).synthetic.render
-    early = load_config(SMOKE, ["synthetic.render.rr_depth=3"]).synthetic.render
-    assert plain.settings().rr_depth == 5 and early.settings().rr_depth == 3
-    assert "rr_depth" not in json.dumps(plain.identity()) and early.identity() != plain.identity()
+    late = load_config(SMOKE, [f"synthetic.render.rr_depth={VOLPATH_RR_DEPTH}"]).synthetic.render
+    assert plain.settings().rr_depth == ROULETTE_DEPTH != VOLPATH_RR_DEPTH and late.settings().rr_depth == 5
+    assert "rr_depth" not in json.dumps(plain.identity()) and late.identity() != plain.identity()
 
 
 def test_missing_real_dataset_is_a_clear_error(tmp_path, capsys):

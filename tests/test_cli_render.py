@@ -66,19 +66,24 @@ def test_same_command_same_bytes(reference_run, tmp_path):
         assert sample_bytes(again, index) == sample_bytes(reference_run, index)
 
 
-def test_an_earlier_roulette_changes_the_image_only_and_is_recorded(reference_run, tmp_path):
-    """--rr-depth 2 traces other paths: other RGB, the same labels; the run and its samples record
-    it, while the default leaves every record as it was before the setting existed."""
-    early = tmp_path / "early"
-    synthglass("render", "--n", "1", "--seed", "7", "--rr-depth", "2", "--out", str(early), *TINY)
-    ours, reference = sample_bytes(early, 0), sample_bytes(reference_run, 0)
-    assert ours["rgb.png"] != reference["rgb.png"]
-    assert all(ours[name] == reference[name] for name in LABEL_FILES if name != "meta.json")
-    render = json.loads(ours["meta.json"])["render"]
-    assert render["rr_depth"] == 2 and render["max_depth"] == 12
-    assert "rr_depth" not in json.loads(reference["meta.json"])["render"]
-    assert "rr_depth: 2" in (early / "config.yaml").read_text()
-    assert "rr_depth" not in (reference_run / "config.yaml").read_text()
+def test_another_roulette_changes_the_image_only_and_is_recorded(reference_run, tmp_path):
+    """--rr-depth 2 and volpath's own 5 trace other paths than the default 3: other RGB, the same
+    labels. Every run and sample records its depth, except volpath's own (records made at it
+    before the setting existed stay as they were)."""
+    depths = {}
+    for depth in (2, 5):
+        depths[depth] = tmp_path / f"rr{depth}"
+        synthglass("render", "--n", "1", "--seed", "7", "--rr-depth", str(depth), "--out", str(depths[depth]), *TINY)
+    reference = sample_bytes(reference_run, 0)
+    assert json.loads(reference["meta.json"])["render"]["rr_depth"] == 3
+    assert "rr_depth: 3" in (reference_run / "config.yaml").read_text()
+    for depth, out in depths.items():
+        ours = sample_bytes(out, 0)
+        assert ours["rgb.png"] != reference["rgb.png"]
+        assert all(ours[name] == reference[name] for name in LABEL_FILES if name != "meta.json")
+        render = json.loads(ours["meta.json"])["render"]
+        assert render["max_depth"] == 12 and render.get("rr_depth") == (None if depth == 5 else depth)
+        assert ("rr_depth" in (out / "config.yaml").read_text()) == (depth != 5)
 
 
 def test_other_seed_other_samples(reference_run, tmp_path):

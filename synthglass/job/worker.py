@@ -27,7 +27,7 @@ from synthglass import family_config, seeds
 from synthglass.errors import UserError
 from synthglass.formats import native
 from synthglass.labels.compute import compute_labels
-from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH
+from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH, VOLPATH_RR_DEPTH
 from synthglass.render.denoise import denoise_hdr, require_denoiser
 from synthglass.render.scene_spec import INTEGRATOR
 from synthglass.render.sensor import apply_sensor, sensor_active
@@ -85,9 +85,9 @@ class RenderSettings:
 
     def integrator_record(self) -> dict:
         """The path-depth settings as run records and meta.json hold them: `rr_depth` only when it
-        is not volpath's default (records made before the setting existed stay as they were)."""
+        is not volpath's own (records made at it before the setting existed stay as they were)."""
         record = {"max_depth": self.max_depth}
-        if self.rr_depth != ROULETTE_DEPTH:
+        if self.rr_depth != VOLPATH_RR_DEPTH:
             record["rr_depth"] = self.rr_depth
         return record
 

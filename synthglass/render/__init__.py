@@ -13,8 +13,13 @@ MIN_MAX_DEPTH = 2
 """The shortest light path (`max_depth`) any render is made with: light must pass glass (a path
 of one segment ends at the first surface it meets). Render settings declare it as their bound
 (job/worker.RenderSettings) and `scene_spec` refuses less."""
-ROULETTE_DEPTH = 5
-"""The path depth at which `volpath` starts Russian roulette unless told otherwise (Mitsuba's
-default `rr_depth`): the render setting `rr_depth`'s default, left out of the integrator, run
-records and meta.json while it holds, so renders made before the setting existed keep their
-identity (BENCHMARKS.md, "Russian roulette from an earlier depth")."""
+ROULETTE_DEPTH = 3
+"""The render setting `rr_depth`'s default: the path depth from which Russian roulette may end
+paths. Earlier than volpath's own (VOLPATH_RR_DEPTH): most paths of the families' scenes end at
+depths 5-8 and a packet of the kernel runs to its longest path, so this traces about a fifth
+cheaper at no loss the quality table can tell (BENCHMARKS.md, "Russian roulette from an earlier
+depth"; image method 4)."""
+VOLPATH_RR_DEPTH = 5
+"""The depth at which `volpath` starts Russian roulette unless told otherwise (Mitsuba's default
+`rr_depth`): left out of the integrator, run records and meta.json where a render uses it, so
+renders made at it before the setting existed keep their specs and records."""

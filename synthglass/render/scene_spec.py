@@ -40,18 +40,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH
+from synthglass.render import MIN_MAX_DEPTH, ROULETTE_DEPTH, VOLPATH_RR_DEPTH
 from synthglass.scene.lighting import SKY_SHAPE
 from synthglass.scene.types import (
     AreaLight, Box, Camera, GlassMaterial, Material, PointLight, Rect, Scene, SkyLight, SunLight,
 )
 
 INTEGRATOR = "volpath"
-IMAGE_METHOD = 3
+IMAGE_METHOD = 4
 """Version of how the pixels are made, recorded beside LABEL_RULE: 1 = slabs as `dielectric`
 boxes, denoiser guides from the first hit; 2 = slabs as boxes of `thindielectric` faces, guides
 that follow specular chains, denoiser input clipped at white (BENCHMARKS.md, "Clean images by
-default"); 3 = area lights of one radiance in one emitting mesh (same light, other noise)."""
+default"); 3 = area lights of one radiance in one emitting mesh (same light, other noise);
+4 = Russian roulette from depth 3 (`render.ROULETTE_DEPTH`), not volpath's 5 (the same image in
+expectation, other noise)."""
 # Two dark lights in every scene, first and last in Mitsuba's emitter list, with a tiny sampling
 # weight: Mitsuba compiles the first and last light of nonzero weight into its code, and these
 # keep both ends fixed, so that the zero-weight lights of render/template.py's empty slots change
@@ -399,6 +401,6 @@ def scene_spec(scene: Scene, width: int, height: int, spp: int, max_depth: int, 
         },
     }
     integrator = {"type": INTEGRATOR, "max_depth": int(max_depth)}
-    if rr_depth != ROULETTE_DEPTH:  # the default is volpath's own: its specs stay as they were
+    if rr_depth != VOLPATH_RR_DEPTH:  # volpath's own depth: specs made at it stay as they were
         integrator["rr_depth"] = int(rr_depth)
     return SceneSpec(meshes, registry.bsdfs, registry.images, emitters, sensor, integrator)
