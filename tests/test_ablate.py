@@ -746,7 +746,7 @@ def test_constant_depth_predictor_puts_every_pixel_at_that_depth():
 def test_smoke_baselines_are_the_trivial_predictors_measured_on_the_test_split(smoke):
     out, config, _ = smoke
     rows = {row["source"]: row for row in read_results(out) if row["source"].startswith("baseline:")}
-    target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
+    target = out / read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"]
     base = train_config.load_config(config.base_train, list(config.set))
     dataset, _ = loaders.evaluation_dataset("gs3d", target, "test", base.data.width, base.data.height,
                                                 0.0, base.data.val_fraction)
@@ -767,13 +767,13 @@ def test_smoke_baselines_are_the_trivial_predictors_measured_on_the_test_split(s
 
 def test_smoke_cells_share_the_test_split_and_one_pretraining(smoke):
     out, config, _ = smoke
-    target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
+    target = out / read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"]
     test_frames = len(gs3d.list_frames(target, "test"))
     assert test_frames >= 2 and (target / study_renders.PROXY_RECORD).is_file()
     jobs = set()
     for folder in (out / "cells").iterdir():
         record = read_json(folder / "metrics.json")
-        assert record["eval"]["split"] == "test" and Path(record["eval"]["data"]) == target
+        assert record["eval"]["split"] == "test" and out / record["eval"]["data"] == target
         assert record["eval"]["overall"]["images"] == test_frames
         cell = read_json(folder / "cell.json")
         if cell["pretrain"] is not None:
@@ -799,7 +799,7 @@ def test_smoke_real_fraction_subsets_whole_sequences(smoke):
 
 def test_smoke_proxy_sequences_are_the_exports_runs_of_frames(smoke):
     out, config, _ = smoke
-    target = Path(read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"])
+    target = out / read_json(next((out / "cells").glob("*/metrics.json")))["eval"]["data"]
     record = read_json(target / study_renders.PROXY_RECORD)
     n = config.proxy_target.frames_per_sequence
     layout = {split: [name for name, _ in gs3d.list_frames(target, split)] for split in gs3d.SPLITS}

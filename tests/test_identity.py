@@ -19,14 +19,14 @@ from synthglass.study.study_config import load_config as load_study
 
 
 @pytest.mark.parametrize("name, sha", [
-    ("default", "a7240a667a6383a227d72e33e2ff6c6e3e25cd7e040ea320741459701dfdd31f"),
-    ("mix", "90465cc19af14dc85fcb01d759927c3f47a79515f282b95d30de95b96896c798"),
-    ("corridor", "4c9bbbdd453bb4cc7b4d315b9d471044d7dec0e066ba166f7c81dbff7ddb17cd"),
+    ("default", "d20905c470a8c3b6b504035ded41194af87c010c91577d51b997d4e64740c603"),
+    ("mix", "7ddeb4e93d67a9dbf2938c8836edbf59d71f27c7afae7ac764093cb2a577ed7d"),
+    ("corridor", "74784619419f9811d1bca5a54e98250d33d99ce6a83b633af4694eb9d3116ac3"),
 ])
 def test_render_run_hash_is_pinned(name, sha):
     """The config_sha256 that every sample's meta.json of a default render run records (changed
     on 2026-12-17, on purpose, when runs began to record the label rule and the image method, and
-    on 2026-12-22 with image method 3)."""
+    on 2026-12-22 with image methods 3 and 4)."""
     scene_file = resources.scene_file(name)
     job = render_job.RenderJob(scene_file=scene_file, out=Path("unused"), n=1)
     assert render_job.config_hash(render_job.run_config(job, load_family(scene_file))) == sha
@@ -35,17 +35,18 @@ def test_render_run_hash_is_pinned(name, sha):
 def test_study_cell_ids_are_pinned():
     """Ids of the smoke study's cells, pretraining, render pool and proxy target (the config
     mechanism's unification kept them; recording the label rule and image method in every render
-    identity changed them on purpose: pools of older renders are not reused)."""
+    identity changed them on purpose, as does every new image method: pools of older renders are not
+    reused)."""
     config = load_study("domain_gap_smoke")
     sets = study_renders.SyntheticSets(config, Path("/unused/cache"))
     proxy = identity.config_digest(study_renders.proxy_identity(config), 8)
     planner = study_cells.Planner(config, "smoke", {"proxy_target": proxy}, sets.identity)
     cells = study_cells.expand_cells(config)
-    assert proxy == "0b866160" and sets.pool_folder(None).name == "default-94ce3a0e"
+    assert proxy == "ca97f8c3" and sets.pool_folder(None).name == "default-ab159593"
     assert [planner.cell_id(cell) for cell in cells] == [
-        "real_only-f0.5-s0-0299f4f8", "real_only-f1-s0-cdcd5ca2",
-        "pretrain_finetune-n6-f0.5-s0-717209da", "pretrain_finetune-n6-f1-s0-5d4d06f7"]
-    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1], config)) == "pretrain-n6-s0-6d502f8f"
+        "real_only-f0.5-s0-dd4c6924", "real_only-f1-s0-f12bf9e6",
+        "pretrain_finetune-n6-f0.5-s0-f264f165", "pretrain_finetune-n6-f1-s0-0dfb27ec"]
+    assert planner.pretrain_id(study_cells.pretrain_of(cells[-1], config)) == "pretrain-n6-s0-3f16d32d"
 
 
 def test_a_run_of_an_older_label_rule_or_image_method_is_not_resumed(tmp_path):

@@ -17,8 +17,8 @@ ROULETTE_DEPTH = 3
 """The render setting `rr_depth`'s default: the path depth from which Russian roulette may end
 paths. Earlier than volpath's own (VOLPATH_RR_DEPTH): most paths of the families' scenes end at
 depths 5-8 and a packet of the kernel runs to its longest path, so this traces about a fifth
-cheaper at no loss the quality table can tell (BENCHMARKS.md, "Russian roulette from an earlier
-depth"; image method 4)."""
+cheaper for at most 0.3 dB on every family (BENCHMARKS.md, "The quality table with an earlier
+roulette"; image method 4)."""
 VOLPATH_RR_DEPTH = 5
 """The depth at which `volpath` starts Russian roulette unless told otherwise (Mitsuba's default
 `rr_depth`): left out of the integrator, run records and meta.json where a render uses it, so

@@ -235,7 +235,8 @@ class StudyRunner:
     def _cell_record(self, cell: CellSpec) -> dict:
         job = study_cells.pretrain_of(cell, self.config)
         return {"format": CELL_FORMAT, "cell_id": self.ids[cell], "group_id": self.groups[cell],
-                "cell": asdict(cell), "target": relative_path(self.target, self.out), "target_kind": self.config.target_label,
+                "cell": asdict(cell), "target": relative_path(self.target, self.out),
+                "target_kind": self.config.target_label,
                 "pretrain": None if job is None else {"job_id": self.planner.pretrain_id(job),
                                                       "train_config": self.planner.pretrain_config(job)},
                 "train_config": self.planner.cell_config(cell)}
