@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from synthglass.render import ROULETTE_DEPTH, VOLPATH_RR_DEPTH  # constants only: no Mitsuba import
+
 FAMILIES = ["default", "office", "corridor", "shopfront", "atrium", "stair", "curtain_wall",
             "meeting_room", "layered", "skylight"]
 PASS_SPP = 128
@@ -86,8 +88,6 @@ def scene_key(scene, args) -> str:
     """A hash of what Mitsuba loads for this scene (geometry, materials, lights, camera)."""
     from synthglass.render.scene_spec import scene_spec
 
-    from synthglass.render import VOLPATH_RR_DEPTH
-
     spec = scene_spec(scene, args.width, args.height, 1, args.max_depth, 0, VOLPATH_RR_DEPTH)
     digest = hashlib.sha256()
     for mesh in spec.meshes:
@@ -111,7 +111,6 @@ def render_code_key() -> str:
 
 def reference_passes(scene, args, folder: Path, seed: int, template) -> tuple[list[np.ndarray], float]:
     """The reference's 128-spp linear passes (cached one by one) and the seconds spent on new ones."""
-    from synthglass.render import VOLPATH_RR_DEPTH
     from synthglass.render.mitsuba import render_scene
 
     passes, seconds = [], 0.0
@@ -184,7 +183,6 @@ def main() -> int:
     args = parser.parse_args()
     families = args.family or FAMILIES
     spps = [int(s) for s in args.spp.split(",")]
-    from synthglass.render import ROULETTE_DEPTH, VOLPATH_RR_DEPTH
     depths = [int(d) for d in args.rr_depth.split(",")] if args.rr_depth else [ROULETTE_DEPTH]
     settings = [(spp, depth) for spp in spps for depth in depths]
     load_start = os.getloadavg()
@@ -229,7 +227,7 @@ def main() -> int:
     code = render_code_key()
 
     def row_path(folder: Path, spp: int, depth: int) -> Path:
-        # The default depth keeps the name rows had before the setting existed.
+        # Volpath's own depth keeps the name rows had before the setting existed.
         depth_part = "" if depth == VOLPATH_RR_DEPTH else f"_rr{depth}"
         return folder / f"row_{args.reference_spp}_{spp}{depth_part}_{code}.json"
 
